@@ -1,0 +1,74 @@
+"""CartilageContact: the closed-form biphasic cartilage contact law of
+Argatov & Mishuris (arXiv:1009.4490; J. Biomech. 44 (2011) 759), pure NumPy/SciPy.
+
+Equation numbers are the ``\\label`` names of the paper's LaTeX source
+(``3Dc(2.7Phb)`` is "eq. (2.7Phb)").  The consolidation rate uses the
+corrected ``chi = m (h1 k1 + h2 k2)`` (DESIGN.md section 1), not the sum
+printed in eq. (1.10).
+
+Nomenclature (paper -> code, SI units)
+
+===================  ===========================  ==========================================
+paper                code                         meaning [unit]
+===================  ===========================  ==========================================
+R_1^(n), R_2^(n)     ``body{n}_R1``, ``body{n}_R2``  principal radii of bone n [m]
+h_n                  ``body{n}_h``                 layer thickness [m]
+mu_sn                ``body{n}_mu_s``              solid-phase shear modulus [Pa]
+k_n                  ``body{n}_k``                 permeability [m4/(N s)]
+psi                  ``psi``                       angle between the bodies' x1 axes [rad]
+1/R_1, 1/R_2         ``kappa1``, ``kappa2``        effective curvatures, eq. (1.1Ph2) [1/m]
+R_1, R_2             ``R1``, ``R2``                effective radii [m]
+m                    ``m``                         layer modulus, eq. (1.10) [Pa/m3]
+chi                  ``chi``                       consolidation rate (corrected) [1/s]
+s = b/a              ``s``                         aspect ratio, eq. (3.9) [dimensionless]
+(m pi/384)(...)      ``C``                         a^6 = K F / C, eq. (2.7Phb) [N/m6]
+F(t)                 ``F``                         load [N]
+int_0^t F dtau       ``F_int``                     load integral [N s]
+K F                  ``KF``                        operator K, eq. (8.6) [N]
+a(t), b(t)           ``a``, ``b``                  semi-axes of the contact ellipse [m]
+delta_0(t)           ``delta0``                    approach of the bones, eq. (2.3Ph) [m]
+p_0(t)               ``p0``                        peak of K P, eq. (3.11) [Pa]
+P(x1, x2, t)         ``pressure``                  contact pressure, eq. (8.12) [Pa]
+P(0, t)              ``p_max`` / ``p_centre``      centre pressure, eq. (8.13) [Pa]
+J(t)                 ``J``                         int p0 exp(-chi (t - tau)) dtau [Pa s]
+t_*(x1, x2)          ``t_star``                    time the contour reaches a point, eq. (8.15) [s]
+theta                ``theta``                     angle x1 -> a axis [rad]
+===================  ===========================  ==========================================
+"""
+
+from .closed_form import ClosedFormState, contact_state, operator_K, p0_from_KF, semi_axis_a
+from .load_history import ContactOutputs, HistoryState, LoadHistory, creep_kernel_G
+from .parameters import (
+    DEFAULT_PARAMETERS,
+    FMI_PARAMETER_NAMES,
+    ContactParameters,
+    DerivedConstants,
+    ParameterError,
+    aspect_ratio,
+    consolidation_rate_chi,
+    contact_constant_C,
+    effective_curvatures,
+    layer_modulus_m,
+)
+
+__all__ = [
+    "ClosedFormState",
+    "ContactOutputs",
+    "ContactParameters",
+    "DEFAULT_PARAMETERS",
+    "DerivedConstants",
+    "FMI_PARAMETER_NAMES",
+    "HistoryState",
+    "LoadHistory",
+    "ParameterError",
+    "aspect_ratio",
+    "consolidation_rate_chi",
+    "contact_constant_C",
+    "contact_state",
+    "creep_kernel_G",
+    "effective_curvatures",
+    "layer_modulus_m",
+    "operator_K",
+    "p0_from_KF",
+    "semi_axis_a",
+]

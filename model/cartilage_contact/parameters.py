@@ -1,0 +1,296 @@
+"""Material and geometric parameters of the two cartilage layers, and the
+constants derived from them (Argatov & Mishuris, arXiv:1009.4490).
+
+The field names follow the FMI parameter names of DESIGN.md section 2 with the
+dot replaced by an underscore (``body1.h`` -> ``body1_h``).  All values are SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = [
+    "ContactParameters",
+    "DerivedConstants",
+    "ParameterError",
+    "DEFAULT_PARAMETERS",
+    "FMI_PARAMETER_NAMES",
+    "effective_curvatures",
+    "aspect_ratio",
+    "layer_modulus_m",
+    "consolidation_rate_chi",
+    "contact_constant_C",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter breaks a rule of the model.
+
+    Attributes
+    ----------
+    name : str
+        FMI name of the offending parameter (``"body1.h"``), or of the derived
+        quantity (``"1/R1"``) whose rule is broken.
+    value : float
+        The offending value.
+    rule : str
+        The rule that is broken, in words.
+    """
+
+    def __init__(self, name: str, value: Any, rule: str):
+        self.name = name
+        self.value = value
+        self.rule = rule
+        super().__init__(f"invalid parameter {name} = {value!r}: {rule}")
+
+
+@dataclass(frozen=True)
+class ContactParameters:
+    """Parameters of two biphasic layers on elliptic-paraboloid bones.
+
+    Body n (n = 1, 2) has principal radii ``R1^(n)``, ``R2^(n)`` [m] along the
+    common axes x1, x2 (negative = concave, ``inf`` = flat), layer thickness
+    ``h_n`` [m], solid-phase shear modulus ``mu_sn`` [Pa] and permeability
+    ``k_n`` [m4/(N s)].  ``psi`` [rad] is the angle from body 1's x1 axis to
+    body 2's x1 axis (0 = aligned, as in the paper).
+
+    The defaults are an order-of-magnitude knee-like case (DESIGN.md section 1:
+    h 1.5-3 mm, mu_s 0.2-0.8 MPa, k 1e-15 to 5e-15 m4/(N s)); femoral condyle
+    radii of a few centimetres against a nearly flat tibial plateau.
+    """
+
+    body1_R1: float = 0.04
+    body1_R2: float = 0.02
+    body2_R1: float = 0.5
+    body2_R2: float = 0.2
+    body1_h: float = 2.0e-3
+    body2_h: float = 2.0e-3
+    body1_mu_s: float = 0.5e6
+    body2_mu_s: float = 0.5e6
+    body1_k: float = 2.0e-15
+    body2_k: float = 2.0e-15
+    psi: float = 0.0
+
+    @classmethod
+    def from_fmi(cls, values: Mapping[str, float]) -> "ContactParameters":
+        """Build from a mapping keyed by FMI names (``"body1.h"``); missing keys
+        keep their defaults.  Unknown keys raise :class:`KeyError`."""
+        known = {f.name.replace("_", ".", 1) if f.name.startswith("body") else f.name: f.name for f in fields(cls)}
+        kwargs = {}
+        for key, value in values.items():
+            if key not in known:
+                raise KeyError(f"unknown parameter {key!r}")
+            kwargs[known[key]] = float(value)
+        return cls(**kwargs)
+
+    def to_fmi(self) -> dict[str, float]:
+        """The parameters keyed by their FMI names."""
+        return {fmi_name(f.name): getattr(self, f.name) for f in fields(self)}
+
+    def validate(self) -> "ContactParameters":
+        """Check every rule of DESIGN.md section 3; return ``self``.
+
+        Raises
+        ------
+        ParameterError
+            naming the first parameter that breaks a rule, and the rule.
+        """
+        for f in fields(self):
+            value = getattr(self, f.name)
+            name = fmi_name(f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(name, value, "must be a real number")
+            if math.isnan(value):
+                raise ParameterError(name, value, "must not be NaN")
+        for n in (1, 2):
+            for q in ("R1", "R2"):
+                value = getattr(self, f"body{n}_{q}")
+                if value == 0.0:
+                    raise ParameterError(
+                        f"body{n}.{q}", value, "a radius must be non-zero (negative = concave, inf = flat)"
+                    )
+            for q, rule in (("h", "must be finite and > 0"), ("mu_s", "must be finite and > 0")):
+                value = getattr(self, f"body{n}_{q}")
+                if not (math.isfinite(value) and value > 0.0):
+                    raise ParameterError(f"body{n}.{q}", value, rule)
+            value = getattr(self, f"body{n}_k")
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(f"body{n}.k", value, "must be finite and >= 0")
+        if not math.isfinite(self.psi):
+            raise ParameterError("psi", self.psi, "must be finite")
+        if self.psi == 0.0:
+            for q in ("R1", "R2"):
+                kappa = 1.0 / getattr(self, f"body1_{q}") + 1.0 / getattr(self, f"body2_{q}")
+                if not (math.isfinite(kappa) and kappa > 0.0):
+                    raise ParameterError(
+                        f"1/{q} = 1/body1.{q} + 1/body2.{q}",
+                        kappa,
+                        "the effective curvature must be positive (the gap must open away from the apex)",
+                    )
+        return self
+
+    def derived(self) -> "DerivedConstants":
+        """The derived constants (validates first)."""
+        return DerivedConstants.from_parameters(self)
+
+
+def fmi_name(field_name: str) -> str:
+    """``body1_mu_s`` -> ``body1.mu_s``; other names unchanged."""
+    if field_name.startswith("body"):
+        return field_name.replace("_", ".", 1)
+    return field_name
+
+
+FMI_PARAMETER_NAMES: tuple[str, ...] = tuple(fmi_name(f.name) for f in fields(ContactParameters))
+DEFAULT_PARAMETERS = ContactParameters()
+
+
+def effective_curvatures(
+    body1_R1: ArrayLike, body1_R2: ArrayLike, body2_R1: ArrayLike, body2_R2: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """Effective principal curvatures 1/R1, 1/R2 [1/m] of the gap, eq. (1.1Ph2).
+
+    ``1/R1 = 1/R1^(1) + 1/R1^(2)``, ``1/R2 = 1/R2^(1) + 1/R2^(2)``; an infinite
+    radius (flat surface) contributes zero curvature, a negative one (concave)
+    a negative curvature.
+    """
+    kappa1 = 1.0 / np.asarray(body1_R1, dtype=float) + 1.0 / np.asarray(body2_R1, dtype=float)
+    kappa2 = 1.0 / np.asarray(body1_R2, dtype=float) + 1.0 / np.asarray(body2_R2, dtype=float)
+    return kappa1, kappa2
+
+
+def aspect_ratio(kappa1: ArrayLike, kappa2: ArrayLike) -> np.ndarray:
+    """Aspect ratio s = b/a [dimensionless] of the contact ellipse, eq. (3.9).
+
+    Parameters
+    ----------
+    kappa1, kappa2 : array_like
+        Effective curvatures 1/R1, 1/R2 [1/m], both positive.
+
+    Notes
+    -----
+    With rho = R2/R1 = kappa1/kappa2 and q = (1 - rho)/6, eq. (3.9) reads
+    ``s^2 = sqrt(q^2 + rho) - q``; for q > 0 the equivalent form
+    ``rho / (sqrt(q^2 + rho) + q)`` avoids cancellation.  It solves eq. (3.8),
+    ``R2/R1 = s^2 (3 s^2 + 1)/(3 + s^2)``.
+    """
+    rho = np.asarray(kappa1, dtype=float) / np.asarray(kappa2, dtype=float)
+    q = (1.0 - rho) / 6.0
+    root = np.sqrt(q * q + rho)
+    s2 = np.where(q > 0.0, rho / (root + np.abs(q)), root - q)
+    return np.sqrt(s2)
+
+
+def layer_modulus_m(h1: ArrayLike, mu1: ArrayLike, h2: ArrayLike, mu2: ArrayLike) -> np.ndarray:
+    """Combined layer modulus m = (h1^3/(3 mu1) + h2^3/(3 mu2))^-1 [Pa/m3], eq. (1.10)."""
+    h1, mu1, h2, mu2 = (np.asarray(v, dtype=float) for v in (h1, mu1, h2, mu2))
+    return 1.0 / (h1**3 / (3.0 * mu1) + h2**3 / (3.0 * mu2))
+
+
+def consolidation_rate_chi(
+    h1: ArrayLike, mu1: ArrayLike, k1: ArrayLike, h2: ArrayLike, mu2: ArrayLike, k2: ArrayLike
+) -> np.ndarray:
+    """Consolidation rate chi = m (h1 k1 + h2 k2) [1/s] (DESIGN.md, correction to eq. (1.10)).
+
+    Summing the two layer laws (1.3) gives ``(1/m) (dP + chi int dP)`` with this
+    chi: the compliance-weighted mean of the layers' own rates 3 mu_n k_n/h_n^2,
+    not their sum as printed in eq. (1.10).
+    """
+    m = layer_modulus_m(h1, mu1, h2, mu2)
+    return m * (np.asarray(h1, dtype=float) * np.asarray(k1, dtype=float) + np.asarray(h2, dtype=float) * np.asarray(k2, dtype=float))
+
+
+def contact_constant_C(m: ArrayLike, s: ArrayLike, kappa1: ArrayLike, kappa2: ArrayLike) -> np.ndarray:
+    """Constant C [N/m6] of ``a^6 = K F / C``, eqs. (2.7Ph), (2.7Phb).
+
+    Evaluated as ``C = pi m s^3 (kappa1 + s^2 kappa2) / (96 (s^2 + 1))``, the
+    direct integral of p over the ellipse, which equals the printed
+    ``(m pi/384) ((3s - s^3)/R1 + (3s^5 - s^3)/R2)`` once s satisfies (3.8) and
+    stays finite for a flat body (kappa = 1/R with R = inf).
+    """
+    m, s, kappa1, kappa2 = (np.asarray(v, dtype=float) for v in (m, s, kappa1, kappa2))
+    s2 = s * s
+    return math.pi * m * s2 * s * (kappa1 + s2 * kappa2) / (96.0 * (s2 + 1.0))
+
+
+@dataclass(frozen=True)
+class DerivedConstants:
+    """Constants derived from :class:`ContactParameters` (all SI, scalars).
+
+    Attributes
+    ----------
+    R1, R2 : float
+        Effective radii [m] along the principal axes of the gap, eq. (1.1Ph2).
+    kappa1, kappa2 : float
+        Effective curvatures 1/R1, 1/R2 [1/m].
+    s : float
+        Aspect ratio b/a [dimensionless], eq. (3.9).
+    m : float
+        Layer modulus [Pa/m3], eq. (1.10).
+    chi : float
+        Consolidation rate [1/s], chi = m (h1 k1 + h2 k2).
+    C : float
+        ``a^6 = K F / C`` [N/m6], eq. (2.7Phb).
+    delta_coef : float
+        ``delta0 = delta_coef a^2`` [1/m], eq. (2.3Ph).
+    p0_coef : float
+        ``p0 = p0_coef a^4`` [Pa/m4], eq. (3.11).
+    theta : float
+        Angle [rad] from body 1's x1 axis to the ``a`` axis (0 when psi = 0).
+    """
+
+    R1: float
+    R2: float
+    kappa1: float
+    kappa2: float
+    s: float
+    m: float
+    chi: float
+    C: float
+    delta_coef: float
+    p0_coef: float
+    theta: float = 0.0
+
+    @classmethod
+    def from_parameters(cls, p: ContactParameters) -> "DerivedConstants":
+        p.validate()
+        kappa1, kappa2, theta = _principal_curvatures(p)
+        s = float(aspect_ratio(kappa1, kappa2))
+        m = float(layer_modulus_m(p.body1_h, p.body1_mu_s, p.body2_h, p.body2_mu_s))
+        chi = float(consolidation_rate_chi(p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k))
+        C = float(contact_constant_C(m, s, kappa1, kappa2))
+        s2 = s * s
+        delta_coef = (kappa1 + s2 * kappa2) / 8.0
+        p0_coef = m / 32.0 * s2 / (s2 + 1.0) * (kappa1 + s2 * kappa2)
+        return cls(
+            R1=1.0 / kappa1,
+            R2=1.0 / kappa2,
+            kappa1=kappa1,
+            kappa2=kappa2,
+            s=s,
+            m=m,
+            chi=chi,
+            C=C,
+            delta_coef=delta_coef,
+            p0_coef=p0_coef,
+            theta=theta,
+        )
+
+
+def _principal_curvatures(p: ContactParameters) -> tuple[float, float, float]:
+    """Effective curvatures along the principal axes of the gap and their angle.
+
+    For psi = 0 this is eq. (1.1Ph2).  The misaligned case is handled by
+    :mod:`cartilage_contact.misalignment` when present.
+    """
+    if p.psi == 0.0:
+        k1, k2 = effective_curvatures(p.body1_R1, p.body1_R2, p.body2_R1, p.body2_R2)
+        return float(k1), float(k2), 0.0
+    from .misalignment import principal_curvatures  # noqa: PLC0415
+
+    return principal_curvatures(p)
