@@ -1,0 +1,147 @@
+"""Build the CartilageContact FMU(s).
+
+:func:`build_python_fmu` stages the slave module, the model package
+``cartilage_contact`` and the interface module, lets pythonfmu 0.7.0 build the
+FMU, then repacks it reproducibly: the model description is completed by
+:mod:`cartilage_contact_fmu.model_description`, the GUID is derived from the
+FMU's content (a UUID 5 of a SHA-256 over every file), and every zip entry gets
+a fixed timestamp and permissions, in sorted order.  Building the same sources
+twice gives byte-identical FMUs.
+
+The FMU carries, under ``resources/``::
+
+    cartilage_contact_slave.py      the pythonfmu slave (slavemodule.txt names it)
+    cartilage_contact/              the model package (pure NumPy/SciPy)
+    cartilage_contact_fmu/          __init__.py and interface.py only
+    pythonfmu/                      pythonfmu's Python sources (added by pythonfmu)
+
+so it runs in a Python host with numpy and scipy (and pythonfmu's C wrapper
+in ``binaries/``) without the project installed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+import cartilage_contact
+
+from .interface import MODEL_NAME
+from .model_description import complete_model_description
+
+__all__ = ["FMU_FILENAME", "SLAVE_MODULE", "build_all", "build_python_fmu"]
+
+HERE = Path(__file__).resolve().parent
+#: Name of the slave module inside the FMU (distinctive: pythonfmu FMUs in one
+#: host share ``sys.modules``).
+SLAVE_MODULE = "cartilage_contact_slave"
+#: File name of the pythonfmu FMU.
+FMU_FILENAME = f"{MODEL_NAME}.fmu"
+#: Files of this package that the FMU needs (the slave imports the interface).
+_FMU_PACKAGE_FILES = ("__init__.py", "interface.py")
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_GUID_NAMESPACE = uuid.UUID("6f1c9c1e-5b7a-4f43-9c4e-2d6a3b1f0c11")
+
+
+def _stage(stage: Path) -> Path:
+    """Copy the slave, the model package and the interface into ``stage``."""
+    stage.mkdir(parents=True)
+    script = stage / f"{SLAVE_MODULE}.py"
+    shutil.copyfile(HERE / f"{SLAVE_MODULE}.py", script)
+    model_src = Path(cartilage_contact.__file__).resolve().parent
+    shutil.copytree(model_src, stage / "cartilage_contact", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    package = stage / "cartilage_contact_fmu"
+    package.mkdir()
+    for name in _FMU_PACKAGE_FILES:
+        shutil.copyfile(HERE / name, package / name)
+    return script
+
+
+def _pythonfmu_build(script: Path, dest: Path) -> Path:
+    """Run pythonfmu's builder, undoing its side effects on this process
+    (it prepends the script's folder to ``sys.path`` and imports the slave)."""
+    from pythonfmu import FmuBuilder
+
+    saved_path = list(sys.path)
+    saved_module = sys.modules.get(SLAVE_MODULE)
+    try:
+        return FmuBuilder.build_FMU(
+            script,
+            dest=dest,
+            project_files=[script.parent / "cartilage_contact", script.parent / "cartilage_contact_fmu"],
+            needsExecutionTool=False,
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
+        )
+    finally:
+        sys.path[:] = saved_path
+        if saved_module is None:
+            sys.modules.pop(SLAVE_MODULE, None)
+        else:
+            sys.modules[SLAVE_MODULE] = saved_module
+
+
+def _content_guid(entries: dict[str, bytes], description_without_guid: bytes) -> str:
+    digest = hashlib.sha256()
+    for name in sorted(entries):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
+    digest.update(b"modelDescription.xml\0" + hashlib.sha256(description_without_guid).digest())
+    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+
+
+def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
+    tmp = path.with_suffix(".fmu.part")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in ["modelDescription.xml"] + sorted(n for n in entries if n != "modelDescription.xml"):
+            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            mode = 0o755 if name.startswith("binaries/") else 0o644
+            info.external_attr = (0o100000 | mode) << 16
+            zf.writestr(info, entries[name])
+    tmp.replace(path)
+
+
+def build_python_fmu(outdir: str | Path) -> Path:
+    """Build the pythonfmu FMU into ``outdir``.
+
+    Parameters
+    ----------
+    outdir : str or Path
+        Output folder (created if missing).
+
+    Returns
+    -------
+    Path
+        ``outdir / "CartilageContact.fmu"``.
+    """
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="cartilage_contact_build_") as tmp:
+        script = _stage(Path(tmp) / "stage")
+        raw = _pythonfmu_build(script, Path(tmp) / "raw")
+        with zipfile.ZipFile(raw) as zf:
+            entries = {i.filename: zf.read(i) for i in zf.infolist() if not i.is_dir()}
+    entries = {n: d for n, d in entries.items() if "__pycache__" not in n and not n.endswith(".pyc")}
+    raw_description = entries.pop("modelDescription.xml")
+    placeholder = "{00000000-0000-0000-0000-000000000000}"
+    guid = _content_guid(entries, complete_model_description(raw_description, placeholder))
+    entries["modelDescription.xml"] = complete_model_description(raw_description, guid)
+    dest = outdir / FMU_FILENAME
+    _write_zip(dest, entries)
+    return dest
+
+
+def build_all(outdir: str | Path) -> dict[str, Path]:
+    """Build every FMU of the project into ``outdir``.
+
+    Returns
+    -------
+    dict[str, Path]
+        Kind -> FMU path; ``{"python": .../CartilageContact.fmu}``.
+    """
+    return {"python": build_python_fmu(outdir)}

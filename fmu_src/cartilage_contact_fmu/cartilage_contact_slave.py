@@ -1,0 +1,248 @@
+"""pythonfmu slave of the CartilageContact FMU (FMI 2.0 co-simulation).
+
+Thin on purpose: every number comes from :mod:`cartilage_contact`
+(:class:`~cartilage_contact.ContactParameters` -> ``.derived()`` ->
+:class:`~cartilage_contact.LoadHistory`).  This module only registers the
+variables of :data:`cartilage_contact_fmu.interface.VARIABLES` (value
+reference = index), checks inputs, logs, and keeps the FMU state.
+
+Behaviour (DESIGN.md section 3)
+-------------------------------
+* Outputs have direct feedthrough: they are computed lazily from
+  ``LoadHistory.outputs(F)`` for the load set last, so values read after
+  ``fmi2SetReal(F)`` and before ``fmi2DoStep`` reflect the new F.
+* ``fmi2DoStep(t, h)`` holds F on ``[t, t + h)``: ``LoadHistory.step(F, h)``.
+* NaN/inf F: the step is refused (``fmi2Discard``, the status pythonfmu
+  returns for ``do_step() -> False``) with an error message naming the value;
+  until a finite load is set the outputs keep the values of the load held
+  last.
+* F < 0: zero contact outputs; one warning per stretch of negative loads.
+* The first step whose load application decreases K F turns ``valid`` false
+  with one warning; with ``stop_when_invalid = true`` that step is refused
+  instead (error message, state not advanced).
+* Invalid parameters: ``fmi2ExitInitializationMode`` logs an error naming the
+  parameter and the rule, then raises; the pythonfmu 0.7.0 wrapper turns any
+  Python exception into ``fmi2Fatal`` (it has no path to ``fmi2Error`` there;
+  a returned ``False`` is ignored).  ``fmi2Reset`` recovers.
+* pythonfmu forwards log messages only when logging is on
+  (``loggingOn`` at instantiation or ``fmi2SetDebugLogging``).
+
+FMU state (``fmi2GetFMUstate`` / serialization) holds the whole internal
+state: the load F set last, the load held last, the parameters, the start
+time, the :class:`~cartilage_contact.HistoryState` fields (``time``, ``F_int``,
+``KF_end``, ``p_centre``, ``KF_applied``, ``valid``) and the two warning
+flags.  ``p_centre`` is the centre pressure ``P_c = p0 - chi J``; it is
+equivalent to ``J = (p0(K F_end) - P_c)/chi`` (eq. (8.13)), stored instead of
+J because ``p0 - chi J`` cancels digits once ``chi t >> 1``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from cartilage_contact import ContactParameters, HistoryState, LoadHistory, ParameterError
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+from cartilage_contact_fmu.interface import MODEL_NAME, VARIABLES
+
+#: Tag of the serialized FMU state (bumped when its layout changes).
+STATE_FORMAT = "CartilageContact/fmu-state/1"
+
+_REAL_PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter" and v.type == "Real")
+_HISTORY_FIELDS = ("time", "F_int", "KF_end", "p_centre", "KF_applied", "valid")
+
+
+class CartilageContact(Fmi2Slave):
+    """The Argatov-Mishuris closed-form contact law as an FMI 2.0 CS slave."""
+
+    author = "CartilageContact project"
+    description = (
+        "Closed-form contact of two thin biphasic cartilage layers on elliptic-paraboloid bones "
+        "(Argatov & Mishuris, arXiv:1009.4490), held-load input F"
+    )
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        self.modelName = MODEL_NAME
+        self._F = 0.0
+        self._F_held = 0.0
+        self._par: dict[str, Any] = {v.name: v.start for v in VARIABLES if v.causality == "parameter"}
+        self._start_time = 0.0
+        self._history: LoadHistory | None = None
+        self._provisional: LoadHistory | None = None
+        self._out = None
+        self._negative_warned = False
+        self._invalid_warned = False
+        for index, v in enumerate(VARIABLES):
+            var = self._make_variable(v)
+            self.register_variable(var, nested=False)
+            if var.value_reference != index:  # pragma: no cover - guards the interface contract
+                raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, expected {index}")
+
+    # ----------------------------------------------------------- registration
+    def _make_variable(self, v):
+        kwargs: dict[str, Any] = {
+            "causality": Fmi2Causality[v.causality],
+            "variability": Fmi2Variability[v.variability],
+            "description": v.description,
+        }
+        if v.initial is not None:
+            kwargs["initial"] = Fmi2Initial[v.initial]
+        name = v.name
+        if name == "F":
+            getter, setter = (lambda: self._F), self._set_F
+        elif v.causality == "parameter":
+            getter = lambda name=name: self._par[name]  # noqa: E731
+            setter = lambda value, name=name: self._set_parameter(name, value)  # noqa: E731
+        elif name == "F_int":
+            getter, setter = (lambda: self._current_history().state.F_int), None
+        elif name == "theta" or v.causality == "calculatedParameter":
+            getter, setter = (lambda name=name: getattr(self._current_history().const, name)), None
+        else:  # outputs with feedthrough of F
+            getter, setter = (lambda name=name: getattr(self._outputs(), name)), None
+        cls = Real if v.type == "Real" else Boolean
+        return cls(name, getter=getter, setter=setter, **kwargs)
+
+    # ------------------------------------------------------------ set / get
+    def _set_F(self, value: float) -> None:
+        self._F = value
+        self._out = None
+
+    def _set_parameter(self, name: str, value: Any) -> None:
+        if self._history is not None:
+            self.log(f"{name} is a fixed parameter: set after initialization ignored", Fmi2Status.error)
+            return
+        self._par[name] = value
+        self._provisional = None
+        self._out = None
+
+    def _parameters(self) -> ContactParameters:
+        return ContactParameters.from_fmi({name: self._par[name] for name in _REAL_PARAMETERS})
+
+    def _current_history(self) -> LoadHistory:
+        """The load history; before initialization a provisional one built
+        from the parameters set so far (default constants if they are invalid)."""
+        history = self._history
+        if history is None:
+            history = self._provisional
+            if history is None:
+                try:
+                    const = self._parameters().derived()
+                except ParameterError:
+                    const = ContactParameters().derived()
+                history = self._provisional = LoadHistory(const, HistoryState(time=self._start_time))
+        return history
+
+    def _outputs(self):
+        out = self._out
+        if out is None:
+            F = self._F
+            if not math.isfinite(F):
+                F = self._F_held
+            out = self._out = self._current_history().outputs(F)
+        return out
+
+    # --------------------------------------------------------- FMI calls
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
+        self._start_time = float(start_time)
+        self._provisional = None
+        self._out = None
+
+    def exit_initialization_mode(self):
+        try:
+            const = self._parameters().derived()
+        except ParameterError as exc:
+            self.log(f"initialization refused: {exc}", Fmi2Status.error)
+            raise
+        self._history = LoadHistory(const, HistoryState(time=self._start_time))
+        self._provisional = None
+        self._out = None
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        history = self._history
+        if history is None:
+            self.log("fmi2DoStep before a successful initialization: step refused", Fmi2Status.error)
+            return False
+        F = self._F
+        if not math.isfinite(F):
+            self.log(f"load F = {F!r} N at t = {current_time!r} s is not finite: step refused", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size >= 0.0):
+            self.log(f"communication step size {step_size!r} s is invalid: step refused", Fmi2Status.error)
+            return False
+        if F < 0.0:
+            if not self._negative_warned:
+                self._negative_warned = True
+                self.log(
+                    f"load F = {F!r} N < 0 at t = {current_time!r} s: tension carries no contact; "
+                    "contact outputs are zero and the load history takes F as 0",
+                    Fmi2Status.warning,
+                )
+        else:
+            self._negative_warned = False
+        state = history.state
+        if state.valid and not history.application_is_valid(F):
+            KF_new = history.KF_now(F)
+            detail = (
+                f"applying F = {F!r} N at t = {current_time!r} s decreases K F from {state.KF_applied!r} N "
+                f"to {KF_new!r} N: the contact zone would shrink, outside the closed form's validity "
+                "(dF/dt + chi F >= 0)"
+            )
+            if self._par["stop_when_invalid"]:
+                self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
+                return False
+            if not self._invalid_warned:
+                self._invalid_warned = True
+                self.log(f"{detail}; valid = false from now on", Fmi2Status.warning)
+        history.step(F, step_size)
+        self._F_held = F
+        self._out = None
+        return True
+
+    # -------------------------------------------------------------- FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        history = self._history
+        return {
+            "format": STATE_FORMAT,
+            "F": self._F,
+            "F_held": self._F_held,
+            "parameters": dict(self._par),
+            "start_time": self._start_time,
+            "initialized": history is not None,
+            "history": None if history is None else {k: getattr(history.state, k) for k in _HISTORY_FIELDS},
+            "negative_warned": self._negative_warned,
+            "invalid_warned": self._invalid_warned,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        if state.get("format") != STATE_FORMAT:
+            raise ValueError(f"not a {STATE_FORMAT} FMU state: format = {state.get('format')!r}")
+        self._par = dict(state["parameters"])
+        self._F = state["F"]
+        self._F_held = state["F_held"]
+        self._start_time = state["start_time"]
+        self._negative_warned = state["negative_warned"]
+        self._invalid_warned = state["invalid_warned"]
+        self._provisional = None
+        self._out = None
+        if state["initialized"]:
+            self._history = LoadHistory(self._parameters().derived(), HistoryState(**state["history"]))
+        else:
+            self._history = None
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        # json writes floats with repr (exact round trip) and inf as Infinity
+        return json.dumps(state, sort_keys=True, allow_nan=True).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        decoded = json.loads(state.decode("utf-8"))
+        if not isinstance(decoded, dict) or decoded.get("format") != STATE_FORMAT:
+            raise ValueError(f"not a serialized {STATE_FORMAT} FMU state")
+        return decoded

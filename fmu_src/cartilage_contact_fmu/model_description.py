@@ -1,0 +1,210 @@
+"""Completion of the modelDescription.xml that pythonfmu 0.7.0 writes.
+
+pythonfmu leaves gaps: no ``<UnitDefinitions>`` and no ``unit`` on the Reals,
+no ``<InitialUnknowns>``, output ``<Unknown>`` elements without dependencies,
+``needsExecutionTool="true"``, an ``initial`` only where the slave passed one,
+start values written with ``%.16g`` (``inf`` is not an ``xs:double``), a
+random GUID (``uuid1``) and the build time.  :func:`complete_model_description`
+keeps what pythonfmu got right (model name, CoSimulation capabilities,
+LogCategories), checks that its variable list is exactly
+:data:`cartilage_contact_fmu.interface.VARIABLES` (names, value references,
+causalities, types), and rewrites ModelVariables and ModelStructure from that
+table, so the pythonfmu FMU and the native FMU describe the same interface.
+
+This is the only module that edits the model description.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
+
+from .interface import MODEL_NAME, UNITS, VARIABLES, Variable
+
+__all__ = [
+    "DEFAULT_EXPERIMENT",
+    "complete_model_description",
+    "format_xs_double",
+    "initial_unknown_dependencies",
+]
+
+#: ``<DefaultExperiment>``: ten minutes of stance at 1 s communication steps.
+DEFAULT_EXPERIMENT: dict[str, str] = {"startTime": "0.0", "stopTime": "600.0", "stepSize": "1.0"}
+
+#: ``<CoSimulation>`` capabilities of the pythonfmu FMU (FMI 2.0 section 4.3.1).
+COSIMULATION_FLAGS: dict[str, str] = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "true",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+}
+
+_GEOMETRY = ("body1.R1", "body1.R2", "body2.R1", "body2.R2", "psi")
+_LAYERS = ("body1.h", "body2.h", "body1.mu_s", "body2.mu_s")
+_PERMEABILITY = ("body1.k", "body2.k")
+
+#: Knowns each initial unknown depends on in initialization mode (at the
+#: start time ``int F = 0``, so ``K F = F``).  Contact outputs depend on the
+#: load and every Real parameter (conservative: k does not act at t = 0);
+#: ``valid`` is true at the start whatever the load.
+_INITIAL_DEPENDENCIES: dict[str, tuple[str, ...]] = {
+    "R1": _GEOMETRY,
+    "R2": _GEOMETRY,
+    "s": _GEOMETRY,
+    "theta": _GEOMETRY,
+    "m": _LAYERS,
+    "chi": _LAYERS + _PERMEABILITY,
+    "valid": (),
+}
+_CONTACT_DEPENDENCIES = ("F",) + _GEOMETRY + _LAYERS + _PERMEABILITY
+
+
+def format_xs_double(value: float) -> str:
+    """A float as an ``xs:double`` literal that reads back to the same double
+    (shortest round-trip repr; ``INF``, ``-INF``, ``NaN`` for the specials)."""
+    value = float(value)
+    if math.isnan(value):
+        return "NaN"
+    if math.isinf(value):
+        return "INF" if value > 0 else "-INF"
+    return repr(value)
+
+
+def _index(variables: Iterable[Variable]) -> dict[str, int]:
+    """FMI ``index`` (1-based position in ModelVariables) of every variable."""
+    return {v.name: i + 1 for i, v in enumerate(variables)}
+
+
+def initial_unknown_dependencies(name: str) -> tuple[str, ...]:
+    """Names of the knowns the initial unknown ``name`` depends on."""
+    return _INITIAL_DEPENDENCIES.get(name, _CONTACT_DEPENDENCIES)
+
+
+def _initial(v: Variable) -> str | None:
+    """The ``initial`` attribute written for v (FMI 2.0 table of section 2.2.7)."""
+    if v.causality == "input":
+        return None  # not allowed for inputs
+    if v.causality == "parameter":
+        return "exact"
+    return v.initial or "calculated"
+
+
+def _scalar_variable(v: Variable, value_reference: int) -> ET.Element:
+    attrib = {
+        "name": v.name,
+        "valueReference": str(value_reference),
+        "description": v.description,
+        "causality": v.causality,
+        "variability": v.variability,
+    }
+    initial = _initial(v)
+    if initial is not None:
+        attrib["initial"] = initial
+    element = ET.Element("ScalarVariable", attrib)
+    type_attrib: dict[str, str] = {}
+    needs_start = v.causality in ("input", "parameter")
+    if v.type == "Real":
+        if v.unit is None:
+            raise ValueError(f"Real variable {v.name} declares no unit")
+        type_attrib["unit"] = v.unit
+        if needs_start:
+            type_attrib["start"] = format_xs_double(v.start)
+    elif v.type == "Boolean":
+        if needs_start:
+            type_attrib["start"] = "true" if v.start else "false"
+    else:  # pragma: no cover - the interface has Reals and Booleans only
+        raise ValueError(f"unsupported type {v.type} of {v.name}")
+    ET.SubElement(element, v.type, type_attrib)
+    return element
+
+
+def _unit_definitions(used: Iterable[str], units: Mapping[str, Mapping[str, int]]) -> ET.Element:
+    element = ET.Element("UnitDefinitions")
+    for name in sorted(set(used)):
+        unit = ET.SubElement(element, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in units[name].items()})
+    return element
+
+
+def _check_pythonfmu_variables(variables_node: ET.Element) -> None:
+    """The variables pythonfmu registered must be the interface table, in order."""
+    found = variables_node.findall("ScalarVariable")
+    if len(found) != len(VARIABLES):
+        raise ValueError(f"pythonfmu wrote {len(found)} variables, the interface has {len(VARIABLES)}")
+    for i, (sv, v) in enumerate(zip(found, VARIABLES, strict=True)):
+        got = (sv.get("name"), sv.get("valueReference"), sv.get("causality"), sv.get("variability"), sv[0].tag)
+        want = (v.name, str(i), v.causality, v.variability, v.type)
+        if got != want:
+            raise ValueError(f"variable {i}: pythonfmu wrote {got}, the interface says {want}")
+
+
+def complete_model_description(xml: bytes | str, guid: str) -> bytes:
+    """Complete pythonfmu's modelDescription.xml (see the module docstring).
+
+    Parameters
+    ----------
+    xml : bytes or str
+        The modelDescription.xml written by pythonfmu.
+    guid : str
+        GUID to write (the build derives it from the FMU's content).
+
+    Returns
+    -------
+    bytes
+        The completed modelDescription.xml, UTF-8, indented.
+    """
+    root = ET.fromstring(xml)
+    if root.tag != "fmiModelDescription" or root.get("fmiVersion") != "2.0":
+        raise ValueError("not an FMI 2.0 model description")
+    if root.get("modelName") != MODEL_NAME:
+        raise ValueError(f"model name {root.get('modelName')!r}, expected {MODEL_NAME!r}")
+    variables_node = root.find("ModelVariables")
+    cosim = root.find("CoSimulation")
+    if variables_node is None or cosim is None:
+        raise ValueError("model description without ModelVariables or CoSimulation")
+    _check_pythonfmu_variables(variables_node)
+    if cosim.get("modelIdentifier") != MODEL_NAME:
+        raise ValueError(f"modelIdentifier {cosim.get('modelIdentifier')!r}, expected {MODEL_NAME!r}")
+
+    attrib = {k: v for k, v in root.attrib.items() if k != "generationDateAndTime"}
+    attrib["guid"] = guid
+    attrib["generationTool"] = f"{root.get('generationTool', 'PythonFMU')} + cartilage_contact_fmu.model_description"
+    attrib["variableNamingConvention"] = "structured"
+    new = ET.Element("fmiModelDescription", attrib)
+
+    cosim_attrib = dict(cosim.attrib)
+    cosim_attrib.update(COSIMULATION_FLAGS)
+    ET.SubElement(new, "CoSimulation", cosim_attrib)
+    new.append(_unit_definitions((v.unit for v in VARIABLES if v.unit is not None), UNITS))
+    categories = root.find("LogCategories")
+    if categories is not None:
+        new.append(categories)
+    ET.SubElement(new, "DefaultExperiment", DEFAULT_EXPERIMENT)
+
+    model_variables = ET.SubElement(new, "ModelVariables")
+    for vr, v in enumerate(VARIABLES):
+        model_variables.append(_scalar_variable(v, vr))
+
+    index = _index(VARIABLES)
+    structure = ET.SubElement(new, "ModelStructure")
+    outputs = ET.SubElement(structure, "Outputs")
+    for v in VARIABLES:
+        if v.causality == "output":
+            deps = str(index["F"]) if v.depends_on_F else ""
+            ET.SubElement(outputs, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
+    initial_unknowns = ET.SubElement(structure, "InitialUnknowns")
+    for v in VARIABLES:
+        if v.causality in ("output", "calculatedParameter"):
+            deps = sorted(index[name] for name in initial_unknown_dependencies(v.name))
+            ET.SubElement(
+                initial_unknowns,
+                "Unknown",
+                {"index": str(index[v.name]), "dependencies": " ".join(str(d) for d in deps)},
+            )
+
+    ET.indent(new, space="  ")
+    return ET.tostring(new, encoding="UTF-8", xml_declaration=True) + b"\n"

@@ -1,0 +1,182 @@
+"""Drive a CartilageContact FMU through fmpy's FMU2Slave, with held loads.
+
+The master here applies the load F_n at t_n, reads the outputs (direct
+feedthrough: load F_n applied at t_n), calls ``fmi2DoStep(t_n, h_n)`` so F_n
+holds on ``[t_n, t_n + h_n)``, and reads the outputs again at the end of the
+step (load F_n still applied).  That is FMI 2.0 co-simulation without input
+derivatives; ``fmpy.simulate_fmu`` would instead interpolate an input table.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2StepFinishedTYPE,
+    free,
+)
+
+REAL_OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "theta")
+CALCULATED = ("R1", "R2", "s", "chi", "m")
+
+
+@functools.cache
+def unpacked(fmu_path: str):
+    """(model description, extraction folder) of an FMU, once per path."""
+    return read_model_description(fmu_path), extract(fmu_path)
+
+
+@dataclass
+class LogRecord:
+    status: int
+    category: str
+    message: str
+
+
+@dataclass
+class FmuInstance:
+    """One instantiated FMU with a logger that records every message."""
+
+    fmu_path: str
+    instance_name: str = "cartilage"
+    logging_on: bool = True
+    messages: list[LogRecord] = field(default_factory=list)
+
+    def __post_init__(self):
+        md, folder = unpacked(str(self.fmu_path))
+        self.md = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=folder,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.instance_name,
+        )
+
+        def logger(component, name, status, category, message):
+            self.messages.append(
+                LogRecord(int(status), (category or b"").decode(), (message or b"").decode(errors="replace"))
+            )
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        callbacks.stepFinished = fmi2StepFinishedTYPE()
+        self._callbacks = callbacks  # keep the ctypes callbacks alive
+        self.slave.instantiate(callbacks=callbacks, loggingOn=self.logging_on)
+        self._F_vr = [self.vr["F"]]
+        self._real_vrs = [self.vr[n] for n in REAL_OUTPUTS]
+        self._valid_vr = [self.vr["valid"]]
+
+    # -- setup
+    def initialize(self, parameters: Mapping[str, float | bool] | None = None, start_time: float = 0.0) -> None:
+        """setupExperiment, set parameters, enter and exit initialization mode."""
+        self.slave.setupExperiment(startTime=start_time)
+        self.slave.enterInitializationMode()
+        for name, value in (parameters or {}).items():
+            self.set(name, value)
+        self.slave.exitInitializationMode()
+
+    def set(self, name: str, value) -> None:
+        if self.types[name] == "Boolean":
+            self.slave.setBoolean([self.vr[name]], [bool(value)])
+        else:
+            self.slave.setReal([self.vr[name]], [float(value)])
+
+    def get(self, name: str):
+        if self.types[name] == "Boolean":
+            return self.slave.getBoolean([self.vr[name]])[0]
+        return self.slave.getReal([self.vr[name]])[0]
+
+    # -- stepping
+    def set_load(self, F: float) -> None:
+        self.slave.setReal(self._F_vr, [F])
+
+    def outputs(self) -> dict[str, float]:
+        values = dict(zip(REAL_OUTPUTS, self.slave.getReal(self._real_vrs), strict=True))
+        values["valid"] = bool(self.slave.getBoolean(self._valid_vr)[0])
+        return values
+
+    def do_step(self, t: float, h: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def messages_with(self, status: int) -> list[str]:
+        return [m.message for m in self.messages if m.status == status]
+
+    def free(self) -> None:
+        try:
+            self.slave.terminate()
+        except Exception:  # noqa: BLE001 - terminate after a failed call may itself fail
+            pass
+        self.slave.freeInstance()
+
+
+@dataclass
+class HeldRun:
+    """Outputs of a held-load run: ``start[n]`` read after setting F_n at
+    t_n, ``end[n]`` at t_n + h_n with F_n still applied."""
+
+    t: np.ndarray
+    F: np.ndarray
+    start: dict[str, np.ndarray]
+    end: dict[str, np.ndarray]
+    calculated: dict[str, float]
+
+
+def run_held(
+    inst: FmuInstance,
+    t: Sequence[float],
+    loads: Sequence[float],
+    t_end: float,
+) -> HeldRun:
+    """Apply ``loads[n]`` on ``[t[n], t[n+1])`` (the last up to ``t_end``) on
+    an initialized instance, reading outputs at both ends of every step."""
+    t = np.asarray(t, dtype=float)
+    loads = np.asarray(loads, dtype=float)
+    edges = np.append(t, t_end)
+    start: dict[str, list] = {}
+    end: dict[str, list] = {}
+    for n, F in enumerate(loads):
+        inst.set_load(float(F))
+        for k, v in inst.outputs().items():
+            start.setdefault(k, []).append(v)
+        inst.do_step(float(edges[n]), float(edges[n + 1] - edges[n]))
+        for k, v in inst.outputs().items():
+            end.setdefault(k, []).append(v)
+    calculated = {name: inst.get(name) for name in CALCULATED}
+    return HeldRun(
+        t=t,
+        F=loads,
+        start={k: np.asarray(v) for k, v in start.items()},
+        end={k: np.asarray(v) for k, v in end.items()},
+        calculated=calculated,
+    )
+
+
+def simulate_held(
+    fmu_path,
+    t: Sequence[float],
+    loads: Sequence[float],
+    t_end: float,
+    parameters: Mapping[str, float | bool] | None = None,
+    start_time: float | None = None,
+) -> HeldRun:
+    """Instantiate, initialize, :func:`run_held`, free."""
+    inst = FmuInstance(str(fmu_path))
+    try:
+        inst.initialize(parameters, start_time=float(t[0]) if start_time is None else start_time)
+        return run_held(inst, t, loads, t_end)
+    finally:
+        inst.free()
