@@ -97,7 +97,7 @@ class FmuInstance:
 
     def get(self, name: str):
         if self.types[name] == "Boolean":
-            return self.slave.getBoolean([self.vr[name]])[0]
+            return bool(self.slave.getBoolean([self.vr[name]])[0])
         return self.slave.getReal([self.vr[name]])[0]
 
     # -- stepping

@@ -1,0 +1,36 @@
+"""Session fixtures: every FMU of the project, built once per test session.
+
+``fmus`` is the dict returned by :func:`cartilage_contact_fmu.build.build_all`
+(kind -> path).  ``fmu`` runs a test once per kind listed in
+:data:`FMU_KINDS`; ``python_fmu`` is the pythonfmu FMU alone (for checks that
+only make sense for it).  Simulation helpers live in ``fmu_runner.py``,
+expected values in ``fmu_reference.py``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+#: FMU kinds the FMU-level tests run against (keys of ``build_all``).
+FMU_KINDS: tuple[str, ...] = ("python",)
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    from cartilage_contact_fmu.build import build_all
+
+    return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session", params=FMU_KINDS)
+def fmu(request, fmus) -> Path:
+    if request.param not in fmus:
+        pytest.fail(f"build_all did not build the {request.param!r} FMU")
+    return fmus[request.param]
+
+
+@pytest.fixture(scope="session")
+def python_fmu(fmus) -> Path:
+    return fmus["python"]
