@@ -140,3 +140,27 @@ def test_closed_form_in_rotated_axes():
     for name in ("a", "b", "delta0", "p0"):
         assert_allclose(getattr(sp, name), getattr(sq, name), rtol=1e-12, err_msg=name)
     assert p.derived().theta == theta
+
+
+def test_against_numerical_solver():
+    """The thin-layer solver on the rotated gap (H from the matrices, not from principal_curvatures)
+    finds the ellipse the extended closed form predicts."""
+    from cartilage_contact.numerical_solver import SolverGrid, ThinLayerSolver
+
+    p = ContactParameters(body1_R1=0.03, body1_R2=0.06, body2_R1=0.15, body2_R2=-0.5, psi=0.9)
+    H1 = np.diag([1.0 / p.body1_R1, 1.0 / p.body1_R2])
+    H2 = np.diag([1.0 / p.body2_R1, 1.0 / p.body2_R2])
+    c, s = math.cos(p.psi), math.sin(p.psi)
+    R = np.array([[c, -s], [s, c]])
+    H = H1 + R @ H2 @ R.T
+
+    def gap(x1, x2):
+        return 0.5 * (H[0, 0] * x1 * x1 + 2 * H[0, 1] * x1 * x2 + H[1, 1] * x2 * x2)
+
+    const = p.derived()
+    F = 700.0
+    cf = contact_state(F, const)
+    L = 1.3 * float(max(cf.a, cf.b))
+    r = ThinLayerSolver(gap, SolverGrid(96, 96, L, L), const.m, const.chi).step(0.0, F)
+    assert_allclose(r.geometry.theta, const.theta, atol=5e-3, err_msg="theta from the solver")
+    assert_allclose((r.geometry.a, r.geometry.b), (cf.a, cf.b), rtol=5e-3, err_msg="semi-axes from the solver")
