@@ -1,0 +1,319 @@
+"""``cartilage-contact``: build, simulate, draw pressure maps, sweep, list presets.
+
+Exit status: 0 on success, 2 on bad input (nothing is written then), 1 when the FMU
+refuses a step (the rows up to it are written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["main", "build_parser"]
+
+PARAMS_HELP = "preset name (see 'cartilage-contact presets') or TOML/JSON file keyed by FMI names, SI units"
+LOAD_HELP = "step:F0 | ramp:F1:T1 (0 to F1 over T1 s, then held) | csv:FILE (columns time,F)"
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> float:
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise InputError(f"{name} = {value!r} must be finite and {rule}")
+    return value
+
+
+def _out_path(option: str, value: str | None, suffix: str | None = None) -> Path | None:
+    if value is None:
+        return None
+    path = Path(value)
+    if not path.parent.is_dir() and str(path.parent) not in ("", "."):
+        raise InputError(f"{option} {value!r}: folder {str(path.parent)!r} does not exist")
+    if path.is_dir():
+        raise InputError(f"{option} {value!r} is a folder; give a file name")
+    if suffix and path.suffix.lower() != suffix:
+        raise InputError(f"{option} {value!r}: expected a {suffix} file name")
+    return path
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    """A tqdm bar that appears only once the work has taken more than 1 s."""
+    if not enabled:
+        return None, lambda n: None
+    from tqdm import tqdm  # noqa: PLC0415
+
+    bar = tqdm(total=total, desc=desc, unit="sets" if desc == "sweep" else "steps", delay=1.0, leave=False,
+               file=sys.stderr, unit_scale=True)
+    return bar, bar.update
+
+
+# ----------------------------------------------------------------------------- build
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from cartilage_contact_fmu.build import build_all  # noqa: PLC0415
+
+    for kind, path in build_all(args.outdir).items():
+        print(f"{kind}: {path}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- simulate
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .inputs import load_parameters, parse_load  # noqa: PLC0415
+    from .simulate import FMUStepError, communication_points, ensure_fmu, run_fmu, write_csv  # noqa: PLC0415
+
+    pset = load_parameters(args.params)
+    load = parse_load(args.load)
+    stop = _positive("--stop", args.stop)
+    dt = _positive("--dt", args.dt)
+    if dt > stop:
+        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    n = len(communication_points(stop, dt))
+    if n > 10_000_001:
+        raise InputError(f"--stop/--dt = {n - 1} steps: at most 1e7 steps per run")
+    csv_path = _out_path("--csv", args.csv)
+    png_path = _out_path("--plot", args.plot, ".png")
+    fmu_path = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
+    bar, update = _progress(n, "simulate", not args.no_progress)
+    status = 0
+    try:
+        result = run_fmu(fmu_path, pset, load, stop, dt, progress=update)
+    except FMUStepError as exc:
+        print(f"cartilage-contact simulate: {exc}", file=sys.stderr)
+        result = exc.result
+        status = 1
+    finally:
+        if bar is not None:
+            bar.close()
+    write_csv(csv_path, result)
+    if png_path is not None:
+        from .plotting import plot_simulation  # noqa: PLC0415
+
+        title = f"{pset.source}: {load.describe()}, dt = {dt:g} s ({args.fmu} FMU)"
+        plot_simulation(result.columns, png_path, title)
+    cols = result.columns
+    invalid = int(np.count_nonzero(~cols["valid"]))
+    print(
+        f"{len(result)} rows to {csv_path}; at t = {cols['time'][-1]:g} s: a = {cols['a'][-1]:.6g} m, "
+        f"b = {cols['b'][-1]:.6g} m, p_max = {cols['p_max'][-1]:.6g} Pa"
+        + (f"; valid = false at {invalid} points" if invalid else "")
+    )
+    return status
+
+
+# ----------------------------------------------------------------------------- field
+
+
+def field_load_path(load):
+    """The :mod:`cartilage_contact.pressure_field` load path of a parsed ``--load``."""
+    from cartilage_contact import pressure_field as pf  # noqa: PLC0415
+
+    from .inputs import RampLoad, StepLoad  # noqa: PLC0415
+
+    if isinstance(load, StepLoad):
+        if load.F0 <= 0.0:
+            raise InputError("--load step:0: the pressure field needs a load > 0")
+        return pf.step_load(load.F0)
+    if isinstance(load, RampLoad):
+        if load.F1 <= 0.0:
+            raise InputError("--load ramp:0:T1: the pressure field needs a load > 0")
+        return pf.ramp_hold_load(load.F1, load.T1)
+    if np.any(load.F < 0.0):
+        i = int(np.argmax(load.F < 0.0))
+        raise InputError(f"{load.path}: sample {i + 1} has F = {load.F[i]!r} < 0; the pressure field needs F >= 0")
+    return pf.SampledLoad(load.time, load.F, "linear")
+
+
+def cmd_field(args: argparse.Namespace) -> int:
+    from cartilage_contact import contact_state  # noqa: PLC0415
+    from cartilage_contact.pressure_field import PressureField  # noqa: PLC0415
+
+    from .inputs import load_parameters, parse_load, parse_times  # noqa: PLC0415
+
+    pset = load_parameters(args.params)
+    load = parse_load(args.load)
+    times = parse_times(args.times)
+    if len(times) > 6:
+        raise InputError(f"--times {args.times!r}: at most 6 times per figure")
+    png_path = _out_path("--png", args.png, ".png")
+    const = pset.params.derived()
+    field = PressureField(const, field_load_path(load))
+
+    def semi_axes(t: float) -> tuple[float, float]:
+        KF = float(load.force(t)) + const.chi * float(load.integral(t))
+        st = contact_state(KF, const)
+        return float(st.a), float(st.b)
+
+    def pressure(x1, x2, t):
+        return field.pressure(x1, x2, t)
+
+    for t in times:
+        if semi_axes(t)[0] <= 0.0:
+            raise InputError(f"--times: at t = {t:g} s the load is 0: no contact to draw")
+        try:
+            field.pressure(0.0, 0.0, t)
+        except ValueError as exc:
+            raise InputError(f"--times: at t = {t:g} s: {exc}") from None
+    from .plotting import plot_field  # noqa: PLC0415
+
+    plot_field(pressure, semi_axes, times, png_path, f"{pset.source}: {load.describe()}; P(x1, x2, t), eq. (8.12)")
+    for t in times:
+        a, b = semi_axes(t)
+        print(f"t = {t:g} s: a = {a:.6g} m, b = {b:.6g} m, P(0, 0) = {float(field.pressure(0.0, 0.0, t)):.6g} Pa")
+    print(f"figure: {png_path}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- sweep
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .inputs import load_parameters, parse_load  # noqa: PLC0415
+    from .sweep import SweepGrid, parse_vary, run_sweep  # noqa: PLC0415
+
+    pset = load_parameters(args.params)
+    load = parse_load(args.load)
+    T = _positive("--at", args.at, allow_zero=True)
+    if not args.vary:
+        raise InputError("sweep needs at least one --vary NAME=START:STOP:N")
+    varies = [parse_vary(v) for v in args.vary]
+    names = [v.name for v in varies]
+    for i, name in enumerate(names):
+        targets = set(varies[i].targets)
+        for other in varies[:i]:
+            if targets & set(other.targets):
+                raise InputError(f"--vary {name}: sets {', '.join(sorted(targets & set(other.targets)))} again")
+    csv_path = _out_path("--csv", args.csv)
+    png_path = _out_path("--png", args.png, ".png")
+    if png_path is not None and len(varies) > 2:
+        raise InputError("--png: a figure needs one or two --vary (a curve or a heat map of p_max)")
+    grid = SweepGrid(pset.params, tuple(varies))
+    if grid.size > 50_000_000:
+        raise InputError(f"--vary: {grid.size} parameter sets: at most 5e7 per sweep")
+    bar, update = _progress(grid.size, "sweep", not args.no_progress)
+    t0 = _time.perf_counter()
+    try:
+        kept = run_sweep(pset, load, T, varies, csv_path, keep=("p_max",), progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = _time.perf_counter() - t0
+    if png_path is not None:
+        from .plotting import plot_sweep  # noqa: PLC0415
+
+        title = f"{pset.source}: {load.describe()}; p_max at t = {T:g} s"
+        plot_sweep(names, [v.values for v in varies], [v.log for v in varies], kept["p_max"], png_path, title)
+    p = kept["p_max"]
+    print(
+        f"{grid.size} parameter sets to {csv_path} in {elapsed:.3g} s; p_max at t = {T:g} s from "
+        f"{p.min():.6g} to {p.max():.6g} Pa"
+    )
+    return 0
+
+
+# ----------------------------------------------------------------------------- presets
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    from .presets import PRESETS  # noqa: PLC0415
+
+    for name, preset in PRESETS.items():
+        print(f"{name}: {preset.summary}")
+        for what, text in preset.sources.items():
+            print(f"    {what}: {text}")
+        if args.values:
+            for key, value in preset.parameters.items():
+                print(f"    {key} = {value!r}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cartilage-contact",
+        description="Biphasic cartilage contact (Argatov & Mishuris closed form): FMUs, simulations, "
+        "pressure maps, parameter sweeps.  SI units throughout.",
+        epilog="Exit status 2: bad input (nothing written).  See docs/readme_cli.md.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("build", help="build the FMU(s), as build_fmu.py", description="Build every FMU of the project.")
+    p.add_argument("--outdir", type=Path, default=Path("dist"), help="output folder (default: dist/)")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser(
+        "simulate",
+        help="run a load case through the FMU with fmpy, write a CSV (and a figure)",
+        description="Run a load case through the FMU (fmpy, FMI 2.0 co-simulation).  At each communication "
+        "point t_n = n dt the load F(t_n) is set, the outputs read and the load held over the step.  "
+        "CSV columns: time,F,a,b,delta0,p_max,contact_area,valid (SI).",
+    )
+    p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
+    p.add_argument("--stop", required=True, type=float, metavar="T", help="stop time [s]")
+    p.add_argument("--dt", required=True, type=float, metavar="H", help="communication step [s]")
+    p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
+    p.add_argument("--plot", metavar="PNG", help="figure of a, b, delta0, p_max vs time (valid = false shaded)")
+    p.add_argument("--fmu", choices=("python", "native"), default="python", help="which FMU (default: python)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser(
+        "field",
+        help="contour maps of the pressure field P(x1, x2, t), eq. (8.12)",
+        description="Contour maps of P(x1, x2, t) at the given times with the contact ellipse, and profiles "
+        "along x1 and x2 (a along x1).  CSV loads are interpolated linearly between samples.",
+    )
+    p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
+    p.add_argument("--times", required=True, metavar="t1,t2,...", help="times [s], comma-separated (at most 6)")
+    p.add_argument("--png", required=True, metavar="OUT", help="output figure (.png)")
+    p.set_defaults(func=cmd_field)
+
+    p = sub.add_parser(
+        "sweep",
+        help="closed form over a grid of parameter values at one time (no FMU)",
+        description="Evaluate the closed form at time T for every combination of the --vary values "
+        "(vectorised, no FMU).  One CSV row per combination: all parameters, R1,R2,s,chi,m and "
+        "time,F,a,b,delta0,p_max,contact_area,valid.  Step and ramp loads are exact; a CSV load is held "
+        "between its samples (the FMU with the samples as communication points).",
+    )
+    p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
+    p.add_argument("--at", required=True, type=float, metavar="T", help="time of evaluation [s]")
+    p.add_argument(
+        "--vary", action="append", metavar="NAME=START:STOP:N[:log]",
+        help="FMI parameter name (or both.h, both.mu_s, both.k) and its range; repeat for a grid",
+    )
+    p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
+    p.add_argument("--png", metavar="OUT", help="figure: p_max curve (one --vary) or heat map (two)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("presets", help="list the parameter presets and their sources",
+                       description="List the parameter presets, one line each, with the sources of their numbers.")
+    p.add_argument("--values", action="store_true", help="also print each preset's parameter values")
+    p.set_defaults(func=cmd_presets)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        print(f"cartilage-contact {args.command}: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,173 @@
+"""Figures of the command line (matplotlib, Agg backend, fixed pixel sizes).
+
+Every figure is drawn on a :class:`matplotlib.figure.Figure` of a fixed size and saved
+without ``bbox_inches="tight"``, so that its PNG has exactly :data:`SIZES` pixels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse
+
+__all__ = ["DPI", "SIZES", "plot_simulation", "plot_sweep", "plot_field", "invalid_spans", "save"]
+
+DPI = 100
+#: (width, height) in pixels of each kind of figure.
+SIZES = {"simulate": (900, 900), "sweep2": (800, 640), "sweep1": (800, 500), "field": (1200, 800)}
+
+
+def _figure(kind: str) -> Figure:
+    w, h = SIZES[kind]
+    fig = Figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, path: Path) -> None:
+    """Save as PNG at :data:`DPI` (exact pixel size)."""
+    fig.savefig(path, dpi=DPI, format="png")
+
+
+def invalid_spans(time: np.ndarray, valid: np.ndarray) -> list[tuple[float, float]]:
+    """Time intervals [s] where ``valid`` is false: from the first invalid point to the
+    next communication point (or the last point)."""
+    spans = []
+    n = len(time)
+    i = 0
+    while i < n:
+        if not valid[i]:
+            j = i
+            while j + 1 < n and not valid[j + 1]:
+                j += 1
+            spans.append((float(time[i]), float(time[min(j + 1, n - 1)])))
+            i = j + 1
+        else:
+            i += 1
+    return spans
+
+
+def _time_axis(time: np.ndarray) -> tuple[np.ndarray, str]:
+    t_end = float(time[-1]) if len(time) else 0.0
+    if t_end >= 600.0:
+        return time / 60.0, "time [min]"
+    return time, "time [s]"
+
+
+def plot_simulation(cols: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """a, b, delta0 and p_max (and the load) against time, ``valid = false`` shaded."""
+    fig = _figure("simulate")
+    t, tlabel = _time_axis(cols["time"])
+    scale = t[-1] / cols["time"][-1] if len(t) and cols["time"][-1] > 0 else 1.0
+    axes = fig.subplots(4, 1, sharex=True)
+    axes[0].plot(t, cols["F"], color="k")
+    axes[0].set_ylabel("load F [N]")
+    axes[1].plot(t, cols["a"] * 1e3, label="a (along x1)")
+    axes[1].plot(t, cols["b"] * 1e3, label="b (along x2)")
+    axes[1].set_ylabel("semi-axes [mm]")
+    axes[1].legend(loc="lower right")
+    axes[2].plot(t, cols["delta0"] * 1e3, color="tab:green")
+    axes[2].set_ylabel("approach δ0 [mm]")
+    axes[3].plot(t, cols["p_max"] / 1e6, color="tab:red")
+    axes[3].set_ylabel("peak pressure [MPa]")
+    axes[3].set_xlabel(tlabel)
+    spans = invalid_spans(cols["time"], np.asarray(cols["valid"], dtype=bool))
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        for lo, hi in spans:
+            ax.axvspan(lo * scale, hi * scale, color="tab:orange", alpha=0.25, lw=0)
+    if spans:
+        axes[0].text(
+            0.01, 0.92, "shaded: outside the closed form's validity (valid = false)", transform=axes[0].transAxes,
+            va="top", fontsize=9, color="tab:orange",
+        )
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    save(fig, path)
+
+
+def plot_sweep(names: Sequence[str], axes_values: Sequence[np.ndarray], logs: Sequence[bool], p_max: np.ndarray,
+               path: Path, title: str) -> None:
+    """One swept parameter: p_max against it.  Two: a heat map of p_max [MPa]."""
+    if len(names) == 1:
+        fig = _figure("sweep1")
+        ax = fig.subplots()
+        ax.plot(axes_values[0], p_max / 1e6, marker="o" if len(p_max) <= 30 else None)
+        ax.set_xlabel(names[0])
+        ax.set_ylabel("peak pressure p_max [MPa]")
+        if logs[0]:
+            ax.set_xscale("log")
+        ax.grid(alpha=0.3)
+    else:
+        fig = _figure("sweep2")
+        ax = fig.subplots()
+        x, y = axes_values[0], axes_values[1]
+        mesh = ax.pcolormesh(x, y, p_max.T / 1e6, shading="nearest", cmap="viridis")
+        if min(p_max.shape) >= 2:
+            cs = ax.contour(x, y, p_max.T / 1e6, colors="white", linewidths=0.7)
+            ax.clabel(cs, fontsize=8, fmt="%.3g")
+        fig.colorbar(mesh, ax=ax, label="peak pressure p_max [MPa]")
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+        if logs[0]:
+            ax.set_xscale("log")
+        if logs[1]:
+            ax.set_yscale("log")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    save(fig, path)
+
+
+def plot_field(
+    pressure: Callable[[np.ndarray, np.ndarray, float], np.ndarray],
+    semi_axes: Callable[[float], tuple[float, float]],
+    times: Sequence[float],
+    path: Path,
+    title: str,
+    n: int = 121,
+) -> None:
+    """Contour maps of P(x1, x2, t) [MPa] at ``times`` with the contact ellipse, and
+    profiles along x1 (x2 = 0) and x2 (x1 = 0) at each time.
+
+    ``pressure(x1, x2, t)`` [Pa] takes arrays [m]; ``semi_axes(t)`` gives (a, b) [m].
+    """
+    fig = _figure("field")
+    k = len(times)
+    axes_ab = [semi_axes(t) for t in times]
+    extent = 1.1 * max(max(a, b) for a, b in axes_ab) or 1e-3
+    x = np.linspace(-extent, extent, n)
+    X1, X2 = np.meshgrid(x, x, indexing="xy")
+    fields_ = [np.asarray(pressure(X1, X2, t)) for t in times]
+    vmax = max(float(np.max(f)) for f in fields_) / 1e6 or 1.0
+    grid = fig.add_gridspec(2, max(k, 2), height_ratios=(1.3, 1.0))
+    levels = np.linspace(0.0, vmax, 13)
+    mesh = None
+    for i, (t, P, (a, b)) in enumerate(zip(times, fields_, axes_ab)):
+        ax = fig.add_subplot(grid[0, i])
+        mesh = ax.contourf(x * 1e3, x * 1e3, P / 1e6, levels=levels, cmap="magma")
+        ax.add_patch(Ellipse((0.0, 0.0), 2e3 * a, 2e3 * b, fill=False, color="cyan", lw=1.2))
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:g} s", fontsize=10)
+        ax.set_xlabel("x1 [mm]")
+        if i == 0:
+            ax.set_ylabel("x2 [mm]")
+    if mesh is not None:
+        fig.colorbar(mesh, ax=fig.axes[:k], label="P [MPa]", shrink=0.9)
+    ax1 = fig.add_subplot(grid[1, : max(k, 2) // 2])
+    ax2 = fig.add_subplot(grid[1, max(k, 2) // 2 :])
+    zero = np.zeros_like(x)
+    for t in times:
+        ax1.plot(x * 1e3, np.asarray(pressure(x, zero, t)) / 1e6, label=f"t = {t:g} s")
+        ax2.plot(x * 1e3, np.asarray(pressure(zero, x, t)) / 1e6, label=f"t = {t:g} s")
+    ax1.set_xlabel("x1 [mm] (x2 = 0)")
+    ax2.set_xlabel("x2 [mm] (x1 = 0)")
+    ax1.set_ylabel("P [MPa]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    save(fig, path)

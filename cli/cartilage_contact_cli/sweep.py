@@ -1,0 +1,243 @@
+"""Parameter sweeps: the closed form at one time over a grid of parameter values (no FMU).
+
+``--vary NAME=START:STOP:N`` gives N linearly spaced values (``NAME=START:STOP:N:log``
+for logarithmic spacing); several ``--vary`` span their Cartesian product, the first
+varying slowest.  ``NAME`` is an FMI parameter name, or ``both.h``, ``both.mu_s``,
+``both.k`` to set the same value on the two layers.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters, ParameterError
+
+from .closed_form_grid import GridResult, evaluate_at, grid_constants
+from .errors import InputError, closest
+from .inputs import Load, ParameterSet
+
+__all__ = ["VarySpec", "parse_vary", "SweepGrid", "sweep_columns", "run_sweep", "CHUNK"]
+
+#: Parameter sets evaluated at once (keeps temporaries in cache).
+CHUNK = 1 << 14
+
+ALIASES: dict[str, tuple[str, ...]] = {
+    "both.h": ("body1.h", "body2.h"),
+    "both.mu_s": ("body1.mu_s", "body2.mu_s"),
+    "both.k": ("body1.k", "body2.k"),
+}
+VARY_NAMES: tuple[str, ...] = (*FMI_PARAMETER_NAMES, *ALIASES)
+_FIELD = {name: name.replace(".", "_", 1) for name in FMI_PARAMETER_NAMES}
+PARAMETER_FIELDS = tuple(f.name for f in fields(ContactParameters))
+
+
+@dataclass(frozen=True)
+class VarySpec:
+    """One swept parameter: its name, the FMI parameters it sets, its values (SI)."""
+
+    name: str
+    targets: tuple[str, ...]
+    values: np.ndarray
+    log: bool = False
+
+
+def parse_vary(spec: str) -> VarySpec:
+    """``NAME=START:STOP:N`` or ``NAME=START:STOP:N:log`` -> :class:`VarySpec`.
+
+    N is an integer >= 1 (N = 1 gives START); log spacing needs START, STOP > 0.
+    """
+    name, eq, rng = spec.partition("=")
+    name = name.strip()
+    if not eq:
+        raise InputError(f"--vary {spec!r}: expected NAME=START:STOP:N (e.g. body1.h=1e-3:3e-3:11)")
+    if name not in VARY_NAMES:
+        raise InputError(
+            f"--vary {spec!r}: unknown parameter {name!r}{closest(name, VARY_NAMES)}; "
+            f"valid names: {', '.join(VARY_NAMES)}"
+        )
+    parts = rng.split(":")
+    log = len(parts) == 4 and parts[3].strip() == "log"
+    if len(parts) not in (3, 4) or (len(parts) == 4 and not log):
+        raise InputError(f"--vary {spec!r}: expected NAME=START:STOP:N or NAME=START:STOP:N:log")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--vary {spec!r}: START and STOP must be numbers (SI units)") from None
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise InputError(f"--vary {spec!r}: START and STOP must be finite")
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise InputError(f"--vary {spec!r}: N = {parts[2]!r} must be an integer >= 1") from None
+    if n < 1:
+        raise InputError(f"--vary {spec!r}: N = {n} must be >= 1")
+    if log:
+        if start <= 0.0 or stop <= 0.0:
+            raise InputError(f"--vary {spec!r}: log spacing needs START > 0 and STOP > 0")
+        values = np.geomspace(start, stop, n) if n > 1 else np.array([start])
+    else:
+        values = np.linspace(start, stop, n) if n > 1 else np.array([start])
+    return VarySpec(name, ALIASES.get(name, (name,)), values, log)
+
+
+@dataclass(frozen=True)
+class SweepGrid:
+    """The Cartesian product of the ``--vary`` values around a base parameter set."""
+
+    base: ContactParameters
+    varies: tuple[VarySpec, ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(v.values.size for v in self.varies)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+    def block(self, start: int, stop: int) -> dict[str, np.ndarray]:
+        """Parameter arrays (by field name) of grid points ``start:stop`` (row order)."""
+        idx = np.unravel_index(np.arange(start, stop), self.shape)
+        n = stop - start
+        out = {f: np.full(n, getattr(self.base, f), dtype=float) for f in PARAMETER_FIELDS}
+        for v, i in zip(self.varies, idx):
+            for target in v.targets:
+                out[_FIELD[target]] = v.values[i]
+        return out
+
+    def point(self, index: int) -> ContactParameters:
+        """The parameter set of one grid point (row ``index``)."""
+        idx = np.unravel_index(index, self.shape)
+        changes = {}
+        for v, i in zip(self.varies, idx):
+            for target in v.targets:
+                changes[_FIELD[target]] = float(v.values[i])
+        return replace(self.base, **changes)
+
+    def validate(self) -> None:
+        """Every grid point must be a valid parameter set.
+
+        Single-parameter rules are checked value by value; the curvature rule (both
+        effective curvatures positive) over the grid of the radii that vary.
+
+        Raises
+        ------
+        InputError
+            Naming the ``--vary`` option, the offending value and the rule.
+        """
+        for v in self.varies:
+            for value in v.values:
+                changes = {_FIELD[t]: float(value) for t in v.targets}
+                try:
+                    replace(self.base, **changes).validate()
+                except ParameterError as exc:
+                    if exc.name.startswith("1/R"):
+                        continue  # combinations: checked below
+                    raise InputError(f"--vary {v.name}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+        for start in range(0, self.size, CHUNK):
+            stop = min(start + CHUNK, self.size)
+            block = self.block(start, stop)
+            if np.all(block["psi"] == 0.0):
+                k1 = 1.0 / block["body1_R1"] + 1.0 / block["body2_R1"]
+                k2 = 1.0 / block["body1_R2"] + 1.0 / block["body2_R2"]
+                bad = ~((k1 > 0.0) & (k2 > 0.0) & np.isfinite(k1) & np.isfinite(k2))
+                if np.any(bad):
+                    self._raise_for(start + int(np.argmax(bad)))
+            else:
+                for i in range(start, stop):
+                    try:
+                        self.point(i).derived()
+                    except ParameterError:
+                        self._raise_for(i)
+
+    def _raise_for(self, index: int) -> None:
+        p = self.point(index)
+        try:
+            p.derived()
+        except ParameterError as exc:
+            at = ", ".join(f"{v.name} = {float(v.values[i])!r}" for v, i in zip(self.varies, np.unravel_index(index, self.shape)))
+            raise InputError(f"--vary: at {at}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+
+
+def sweep_columns() -> tuple[str, ...]:
+    """CSV header of a sweep: every FMI parameter, derived constants, time and outputs."""
+    return (*FMI_PARAMETER_NAMES, "R1", "R2", "s", "chi", "m", "time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid")
+
+
+def _rows(block: dict[str, np.ndarray], const, res: GridResult) -> list[np.ndarray]:
+    n = block["psi"].size
+    cols = [block[_FIELD[name]] for name in FMI_PARAMETER_NAMES]
+    cols += [const.R1, const.R2, const.s, const.chi, const.m]
+    cols += [np.full(n, res.time), np.full(n, res.F), res.a, res.b, res.delta0, res.p_max, res.contact_area]
+    return cols
+
+
+def _format(cols: list[np.ndarray], valid: np.ndarray) -> str:
+    text_cols = [list(map(repr, np.broadcast_to(c, valid.shape).tolist())) for c in cols]
+    text_cols.append(["1" if v else "0" for v in valid.tolist()])
+    return "".join(",".join(row) + "\n" for row in zip(*text_cols))
+
+
+def run_sweep(
+    pset: ParameterSet,
+    load: Load,
+    T: float,
+    varies: list[VarySpec],
+    csv_path: Path | None,
+    keep: tuple[str, ...] = ("p_max",),
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Evaluate the grid chunk by chunk, write the CSV (atomically) and return outputs.
+
+    Parameters
+    ----------
+    pset : ParameterSet
+        Base parameters (the values not swept).
+    load : Load
+        The load history; T [s] the time of evaluation.
+    varies : list of VarySpec
+        The swept parameters.
+    csv_path : Path or None
+        Output CSV (written to a temporary file first, renamed when complete).
+    keep : tuple of str
+        Output names whose arrays (grid-shaped) are returned, for plots.
+    progress : callable, optional
+        Called with the number of parameter sets done after each chunk.
+    """
+    grid = SweepGrid(pset.params, tuple(varies))
+    grid.validate()
+    kept = {name: np.empty(grid.size) for name in keep}
+    tmp = None
+    handle = None
+    try:
+        if csv_path is not None:
+            fd, tmp = tempfile.mkstemp(prefix=".sweep-", suffix=".csv", dir=csv_path.parent or ".")
+            handle = os.fdopen(fd, "w", encoding="utf-8", newline="")
+            handle.write(",".join(sweep_columns()) + "\n")
+        for start in range(0, grid.size, CHUNK):
+            stop = min(start + CHUNK, grid.size)
+            block = grid.block(start, stop)
+            const = grid_constants(block)
+            res = evaluate_at(const, load, T)
+            for name in keep:
+                kept[name][start:stop] = np.broadcast_to(getattr(res, name), (stop - start,))
+            if handle is not None:
+                handle.write(_format(_rows(block, const, res), np.broadcast_to(res.valid, (stop - start,))))
+            if progress is not None:
+                progress(stop - start)
+        if handle is not None:
+            handle.close()
+            handle = None
+            os.replace(tmp, csv_path)
+            tmp = None
+    finally:
+        if handle is not None:
+            handle.close()
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return {name: arr.reshape(grid.shape) for name, arr in kept.items()}
