@@ -1,0 +1,159 @@
+"""Bad input through fmpy (DESIGN.md section 3): non-finite loads, invalid
+parameters, tension, leaving the closed form's validity.  Messages are read
+through an fmpy logger callback with logging on (pythonfmu forwards log
+messages only then)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmu_reference import constants, held_history, parameters_from_md
+from fmu_runner import FmuInstance, run_held, unpacked
+from numpy.testing import assert_allclose
+
+OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
+WARNING, DISCARD, ERROR, FATAL = 1, 2, 3, 4
+
+
+@pytest.fixture
+def instance(fmu):
+    inst = FmuInstance(str(fmu))
+    yield inst
+    inst.free()
+
+
+def _all_finite(run) -> bool:
+    return all(np.all(np.isfinite(getattr(run, side)[k])) for side in ("start", "end") for k in OUTPUTS)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
+def test_non_finite_load_refused(instance, fmu, bad):
+    instance.initialize({})
+    run_held(instance, [0.0, 5.0], [600.0, 600.0], 10.0)
+    before = instance.outputs()
+    instance.set_load(bad)
+    after_set = instance.outputs()
+    assert all(math.isfinite(after_set[k]) for k in OUTPUTS), after_set
+    assert after_set == before, "a refused load does not reach the outputs"
+    with pytest.raises(FMICallException) as excinfo:
+        instance.do_step(10.0, 5.0)
+    assert excinfo.value.status in (DISCARD, ERROR)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and f"F = {bad!r}" in errors[0] and "not finite" in errors[0], errors
+    # the history was not touched: carrying on with finite loads is the clean run
+    rest = run_held(instance, [10.0, 15.0], [600.0, 800.0], 20.0)
+    md, _ = unpacked(str(fmu))
+    ref = held_history([0.0, 5.0, 10.0, 15.0], [600.0, 600.0, 600.0, 800.0], 20.0, parameters_from_md(md, {}))
+    for key in OUTPUTS:
+        assert_allclose(rest.end[key], ref["end"][key][2:], rtol=1e-10, err_msg=f"after refused {bad}: {key}")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "named"),
+    [
+        ({"body1.h": 0.0}, "body1.h"),
+        ({"body2.h": -2e-3}, "body2.h"),
+        ({"body2.mu_s": -1.0}, "body2.mu_s"),
+        ({"body1.k": -1e-15}, "body1.k"),
+        ({"body2.k": math.inf}, "body2.k"),
+        ({"body1.R1": 0.0}, "body1.R1"),
+        ({"body1.R2": math.nan}, "body1.R2"),
+        ({"body1.R1": 0.02, "body2.R1": -0.01}, "1/R1"),  # concave tighter than convex: gap closes
+    ],
+    ids=lambda v: v if isinstance(v, str) else None,
+)
+def test_invalid_parameters_refused_at_initialization(instance, overrides, named):
+    with pytest.raises(FMICallException) as excinfo:
+        instance.initialize(overrides)
+    assert excinfo.value.function == "fmi2ExitInitializationMode"
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and "initialization refused" in errors[0] and named in errors[0], errors
+    # fmi2Reset recovers: a valid initialization and step afterwards
+    instance.slave.reset()
+    instance.initialize({})
+    run = run_held(instance, [0.0], [500.0], 1.0)
+    assert _all_finite(run) and run.end["a"][0] > 0.0
+
+
+def test_negative_load_gives_no_contact_and_one_warning_per_stretch(instance, fmu):
+    t = np.arange(0.0, 80.0, 10.0)
+    loads = np.array([-10.0, -20.0, 400.0, 400.0, -5.0, -1.0, 300.0, -2.0])
+    instance.initialize({})
+    run = run_held(instance, t, loads, 80.0)
+    tension = loads < 0
+    for side in ("start", "end"):
+        for key in OUTPUTS:
+            values = getattr(run, side)[key]
+            assert np.all(values[tension] == 0.0), f"{key} under tension"
+            assert np.all(values[~tension] > 0.0), f"{key} under compression"
+    warnings = [m for m in instance.messages_with(WARNING) if "< 0" in m]
+    assert len(warnings) == 3, warnings  # three stretches of negative load
+    assert "F = -10.0" in warnings[0]
+    # the history takes F < 0 as 0: the first two steps carry nothing
+    md, _ = unpacked(str(fmu))
+    ref = held_history(t, loads, 80.0, parameters_from_md(md, {}))
+    for key in OUTPUTS:
+        assert_allclose(run.end[key], ref["end"][key], rtol=1e-10, atol=0.0, err_msg=key)
+    assert run.start["valid"][:4].all() and not run.start["valid"][4]  # 400 N -> 0 shrinks the zone
+
+
+def test_leaving_validity_flags_once(instance, fmu):
+    md, _ = unpacked(str(fmu))
+    chi = constants(parameters_from_md(md, {}))["chi"]
+    t = np.arange(0.0, 100.0, 10.0)
+    loads = np.array([1000.0, 1000.0, 1000.0, 900.0, 950.0, 800.0, 800.0, 500.0, 500.0, 400.0])
+    instance.initialize({})
+    run = run_held(instance, t, loads, 100.0)
+    # expected: K F at each application (DESIGN.md section 1), never to decrease
+    F_int = np.concatenate(([0.0], np.cumsum(loads[:-1] * 10.0)))
+    KF_applied = loads + chi * F_int
+    first_drop = int(np.argmax(np.diff(KF_applied) < 0)) + 1
+    assert first_drop == 3
+    expected_valid = np.arange(t.size) < first_drop
+    np.testing.assert_array_equal(run.start["valid"], expected_valid)
+    np.testing.assert_array_equal(run.end["valid"], expected_valid)
+    warnings = [m for m in instance.messages_with(WARNING) if "valid" in m]
+    assert len(warnings) == 1 and "t = 30.0" in warnings[0], warnings
+    assert instance.messages_with(ERROR) == []
+    assert _all_finite(run)
+
+
+def test_stop_when_invalid_refuses_the_step(instance):
+    instance.initialize({"stop_when_invalid": True})
+    run_held(instance, [0.0, 10.0], [1000.0, 1000.0], 20.0)
+    F_int = instance.get("F_int")
+    instance.set_load(500.0)
+    with pytest.raises(FMICallException) as excinfo:
+        instance.do_step(20.0, 10.0)
+    assert excinfo.value.status in (DISCARD, ERROR)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and "stop_when_invalid" in errors[0] and "F = 500.0" in errors[0], errors
+    assert instance.get("F_int") == F_int, "the refused step did not advance the history"
+    # a load that keeps K F from decreasing is accepted again
+    instance.set_load(1000.0)
+    instance.do_step(20.0, 10.0)
+    assert instance.get("valid") is True and instance.get("F_int") == F_int + 1000.0 * 10.0
+
+
+@pytest.mark.parametrize(("rate", "valid"), [(0.5, True), (0.99, True), (1.5, False)])
+def test_decrease_slower_than_chi_F_stays_valid(instance, fmu, rate, valid):
+    """F = F0 exp(-rate chi t): valid iff dF/dt > -chi F, i.e. rate < 1; the
+    held samples keep K F non-decreasing exactly then (F_n (e^{-rate x} - 1 + x) >= 0)."""
+    md, _ = unpacked(str(fmu))
+    p = parameters_from_md(md, {})
+    chi = constants(p)["chi"]
+    t = np.arange(0.0, 2000.0, 20.0)
+    loads = 2000.0 * np.exp(-rate * chi * t)
+    instance.initialize({})
+    run = run_held(instance, t, loads, 2000.0)
+    assert bool(run.end["valid"].all()) is valid
+    assert bool(run.end["valid"][1:].any()) is valid
+    assert _all_finite(run)
+    if valid:
+        ref = held_history(t, loads, 2000.0, p)
+        for key in OUTPUTS:
+            assert_allclose(run.end[key], ref["end"][key], rtol=1e-10, err_msg=f"slow decrease: {key}")
+        assert instance.messages_with(WARNING) == []
