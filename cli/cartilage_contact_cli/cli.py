@@ -48,8 +48,15 @@ def _progress(total: int, desc: str, enabled: bool):
         return None, lambda n: None
     from tqdm import tqdm  # noqa: PLC0415
 
-    bar = tqdm(total=total, desc=desc, unit="sets" if desc == "sweep" else "steps", delay=1.0, leave=False,
-               file=sys.stderr, unit_scale=True)
+    bar = tqdm(
+        total=total,
+        desc=desc,
+        unit="sets" if desc == "sweep" else "steps",
+        delay=1.0,
+        leave=False,
+        file=sys.stderr,
+        unit_scale=True,
+    )
     return bar, bar.update
 
 
@@ -293,7 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--at", required=True, type=float, metavar="T", help="time of evaluation [s]")
     p.add_argument(
-        "--vary", action="append", metavar="NAME=START:STOP:N[:log]",
+        "--vary",
+        action="append",
+        metavar="NAME=START:STOP:N[:log]",
         help="FMI parameter name (or both.h, both.mu_s, both.k) and its range; repeat for a grid",
     )
     p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
@@ -301,8 +310,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("presets", help="list the parameter presets and their sources",
-                       description="List the parameter presets, one line each, with the sources of their numbers.")
+    p = sub.add_parser(
+        "presets",
+        help="list the parameter presets and their sources",
+        description="List the parameter presets, one line each, with the sources of their numbers.",
+    )
     p.add_argument("--values", action="store_true", help="also print each preset's parameter values")
     p.set_defaults(func=cmd_presets)
     return parser

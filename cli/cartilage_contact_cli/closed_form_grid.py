@@ -30,7 +30,6 @@ the backward variable ``v = X (1 - sigma)`` up to ``v = 40`` on 10 panels of 16 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,7 +101,9 @@ def grid_constants(values: dict[str, np.ndarray]) -> DerivedConstants:
         theta = np.zeros_like(kappa1)
     s = aspect_ratio(kappa1, kappa2)
     m = layer_modulus_m(v["body1_h"], v["body1_mu_s"], v["body2_h"], v["body2_mu_s"])
-    chi = consolidation_rate_chi(v["body1_h"], v["body1_mu_s"], v["body1_k"], v["body2_h"], v["body2_mu_s"], v["body2_k"])
+    chi = consolidation_rate_chi(
+        v["body1_h"], v["body1_mu_s"], v["body1_k"], v["body2_h"], v["body2_mu_s"], v["body2_k"]
+    )
     C = contact_constant_C(m, s, kappa1, kappa2)
     s2 = s * s
     curv = kappa1 + s2 * kappa2
@@ -330,4 +331,3 @@ def evaluate_at(const: DerivedConstants, load: StepLoad | RampLoad | TableLoad, 
         contact_area=st.contact_area,
         valid=valid,
     )
-

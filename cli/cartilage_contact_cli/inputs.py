@@ -16,11 +16,11 @@ import io
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tomllib
 from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters, ParameterError
 
 from .errors import InputError, closest
@@ -76,7 +76,10 @@ def _key_line(text: str, key: str) -> int | None:
     """Line number (1-based) where ``key`` is set in a TOML or JSON text, if found."""
     head, _, leaf = key.partition(".")
     q = "[\"']?"
-    patterns = [rf"^\s*{q}{re.escape(key)}{q}\s*[=:]", rf"^\s*{q}{re.escape(head)}{q}\s*\.\s*{q}{re.escape(leaf)}{q}\s*="]
+    patterns = [
+        rf"^\s*{q}{re.escape(key)}{q}\s*[=:]",
+        rf"^\s*{q}{re.escape(head)}{q}\s*\.\s*{q}{re.escape(leaf)}{q}\s*=",
+    ]
     lines = text.splitlines()
     for i, line in enumerate(lines, 1):
         if any(re.search(p, line) for p in patterns):
@@ -95,7 +98,9 @@ def _key_line(text: str, key: str) -> int | None:
                 line = lines[i - 1]
                 if i > start and re.search(r"^\s*\[", line):
                     break
-                if re.search(rf"(^|[{{,\s]){q}{re.escape(leaf)}{q}\s*[=:]", line.split("{", 1)[-1] if i == start else line):
+                if re.search(
+                    rf"(^|[{{,\s]){q}{re.escape(leaf)}{q}\s*[=:]", line.split("{", 1)[-1] if i == start else line
+                ):
                     return i
     return None
 
@@ -116,7 +121,14 @@ def _as_number(value: object) -> float | None:
         return None
     if isinstance(value, (int, float)):
         return float(value)
-    if isinstance(value, str) and value.strip().lower() in ("inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"):
+    if isinstance(value, str) and value.strip().lower() in (
+        "inf",
+        "+inf",
+        "-inf",
+        "infinity",
+        "+infinity",
+        "-infinity",
+    ):
         return float(value.strip().lower().replace("infinity", "inf"))
     return None
 
@@ -160,7 +172,8 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
         number = _as_number(value)
         if number is None:
             raise InputError(
-                f"{loc(key)}: {key} = {value!r} is not a number (SI units; a flat surface is inf in TOML, Infinity in JSON)"
+                f"{loc(key)}: {key} = {value!r} is not a number "
+                "(SI units; a flat surface is inf in TOML, Infinity in JSON)"
             )
         kwargs[_FIELD[key]] = number
     params = ContactParameters(**kwargs)

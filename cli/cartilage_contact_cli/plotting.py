@@ -82,16 +82,27 @@ def plot_simulation(cols: dict[str, np.ndarray], path: Path, title: str) -> None
             ax.axvspan(lo * scale, hi * scale, color="tab:orange", alpha=0.25, lw=0)
     if spans:
         axes[0].text(
-            0.01, 0.92, "shaded: outside the closed form's validity (valid = false)", transform=axes[0].transAxes,
-            va="top", fontsize=9, color="tab:orange",
+            0.01,
+            0.92,
+            "shaded: outside the closed form's validity (valid = false)",
+            transform=axes[0].transAxes,
+            va="top",
+            fontsize=9,
+            color="tab:orange",
         )
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     save(fig, path)
 
 
-def plot_sweep(names: Sequence[str], axes_values: Sequence[np.ndarray], logs: Sequence[bool], p_max: np.ndarray,
-               path: Path, title: str) -> None:
+def plot_sweep(
+    names: Sequence[str],
+    axes_values: Sequence[np.ndarray],
+    logs: Sequence[bool],
+    p_max: np.ndarray,
+    path: Path,
+    title: str,
+) -> None:
     """One swept parameter: p_max against it.  Two: a heat map of p_max [MPa]."""
     if len(names) == 1:
         fig = _figure("sweep1")
@@ -146,7 +157,7 @@ def plot_field(
     grid = fig.add_gridspec(2, max(k, 2), height_ratios=(1.3, 1.0))
     levels = np.linspace(0.0, vmax, 13)
     mesh = None
-    for i, (t, P, (a, b)) in enumerate(zip(times, fields_, axes_ab)):
+    for i, (t, P, (a, b)) in enumerate(zip(times, fields_, axes_ab, strict=True)):
         ax = fig.add_subplot(grid[0, i])
         mesh = ax.contourf(x * 1e3, x * 1e3, P / 1e6, levels=levels, cmap="magma")
         ax.add_patch(Ellipse((0.0, 0.0), 2e3 * a, 2e3 * b, fill=False, color="cyan", lw=1.2))

@@ -7,9 +7,10 @@ gives them).  ``cartilage-contact presets`` lists them.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
+
+import tomllib
 
 from .inputs import ParameterSet, parameters_from_mapping
 

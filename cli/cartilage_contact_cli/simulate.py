@@ -60,7 +60,11 @@ def _source_hash() -> str:
         roots.append(native)
     for root in roots:
         for path in sorted(root.rglob("*")):
-            if path.is_file() and path.suffix in (".py", ".c", ".h", ".txt", ".xml", ".toml") and "__pycache__" not in path.parts:
+            if (
+                path.is_file()
+                and path.suffix in (".py", ".c", ".h", ".txt", ".xml", ".toml")
+                and "__pycache__" not in path.parts
+            ):
                 digest.update(str(path.relative_to(root)).encode())
                 digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -185,7 +189,9 @@ def run_fmu(
         if done == 0:
             raise
         cols = _columns(times[:done], rows[:done], valid[:done])
-        raise FMUStepError(f"the FMU refused the step at t = {times[done - 1]:g} s ({exc})", SimulationResult(cols)) from None
+        raise FMUStepError(
+            f"the FMU refused the step at t = {times[done - 1]:g} s ({exc})", SimulationResult(cols)
+        ) from None
     finally:
         shutil.rmtree(unzipdir, ignore_errors=True)
     return SimulationResult(_columns(times, rows, valid))
@@ -205,5 +211,5 @@ def write_csv(path: Path, result: SimulationResult) -> None:
         f.write(",".join(SIM_COLUMNS) + "\n")
         text = [list(map(repr, cols[name].tolist())) for name in SIM_COLUMNS[:-1]]
         text.append(["1" if v else "0" for v in cols["valid"].tolist()])
-        f.writelines(",".join(row) + "\n" for row in zip(*text))
+        f.writelines(",".join(row) + "\n" for row in zip(*text, strict=True))
     os.replace(tmp, path)

@@ -105,7 +105,7 @@ class SweepGrid:
         idx = np.unravel_index(np.arange(start, stop), self.shape)
         n = stop - start
         out = {f: np.full(n, getattr(self.base, f), dtype=float) for f in PARAMETER_FIELDS}
-        for v, i in zip(self.varies, idx):
+        for v, i in zip(self.varies, idx, strict=True):
             for target in v.targets:
                 out[_FIELD[target]] = v.values[i]
         return out
@@ -114,7 +114,7 @@ class SweepGrid:
         """The parameter set of one grid point (row ``index``)."""
         idx = np.unravel_index(index, self.shape)
         changes = {}
-        for v, i in zip(self.varies, idx):
+        for v, i in zip(self.varies, idx, strict=True):
             for target in v.targets:
                 changes[_FIELD[target]] = float(v.values[i])
         return replace(self.base, **changes)
@@ -160,13 +160,31 @@ class SweepGrid:
         try:
             p.derived()
         except ParameterError as exc:
-            at = ", ".join(f"{v.name} = {float(v.values[i])!r}" for v, i in zip(self.varies, np.unravel_index(index, self.shape)))
+            at = ", ".join(
+                f"{v.name} = {float(v.values[i])!r}"
+                for v, i in zip(self.varies, np.unravel_index(index, self.shape), strict=True)
+            )
             raise InputError(f"--vary: at {at}: {exc.name} = {exc.value!r}: {exc.rule}") from None
 
 
 def sweep_columns() -> tuple[str, ...]:
     """CSV header of a sweep: every FMI parameter, derived constants, time and outputs."""
-    return (*FMI_PARAMETER_NAMES, "R1", "R2", "s", "chi", "m", "time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid")
+    return (
+        *FMI_PARAMETER_NAMES,
+        "R1",
+        "R2",
+        "s",
+        "chi",
+        "m",
+        "time",
+        "F",
+        "a",
+        "b",
+        "delta0",
+        "p_max",
+        "contact_area",
+        "valid",
+    )
 
 
 def _rows(block: dict[str, np.ndarray], const, res: GridResult) -> list[np.ndarray]:
@@ -180,7 +198,7 @@ def _rows(block: dict[str, np.ndarray], const, res: GridResult) -> list[np.ndarr
 def _format(cols: list[np.ndarray], valid: np.ndarray) -> str:
     text_cols = [list(map(repr, np.broadcast_to(c, valid.shape).tolist())) for c in cols]
     text_cols.append(["1" if v else "0" for v in valid.tolist()])
-    return "".join(",".join(row) + "\n" for row in zip(*text_cols))
+    return "".join(",".join(row) + "\n" for row in zip(*text_cols, strict=True))
 
 
 def run_sweep(
