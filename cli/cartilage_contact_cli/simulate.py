@@ -23,7 +23,17 @@ import numpy as np
 from .errors import InputError
 from .inputs import Load, ParameterSet
 
-__all__ = ["SIM_COLUMNS", "FMU_FILES", "cache_root", "ensure_fmu", "SimulationResult", "run_fmu", "FMUStepError"]
+__all__ = [
+    "SIM_COLUMNS",
+    "FMU_FILES",
+    "cache_root",
+    "ensure_fmu",
+    "FMUInstance",
+    "SimulationResult",
+    "run_fmu",
+    "FMUStepError",
+    "write_csv",
+]
 
 #: CSV header of ``simulate`` (FMI names, SI units).
 SIM_COLUMNS = ("time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid")
@@ -125,6 +135,89 @@ def communication_points(stop: float, dt: float) -> np.ndarray:
     return t
 
 
+class FMUInstance:
+    """One instance of a CartilageContact FMU driven step by step (fmpy ``FMU2Slave``).
+
+    Several instances may live in one process (e.g. two knee compartments sharing a
+    load); each extracts its own copy of the FMU.  Use as a context manager, or call
+    :meth:`close`.
+
+    Parameters
+    ----------
+    fmu_path : Path
+        The FMU file.
+    pset : ParameterSet
+        Its parameters (set before initialization).
+    name : str
+        Instance name.
+    stop : float, optional
+        Stop time [s] announced in ``setupExperiment``.
+    """
+
+    OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
+
+    def __init__(self, fmu_path: Path, pset: ParameterSet, name: str = "cartilage_contact", stop: float | None = None):
+        from fmpy import extract, read_model_description  # noqa: PLC0415
+        from fmpy.fmi2 import FMU2Slave  # noqa: PLC0415
+
+        md = read_model_description(str(fmu_path))
+        self._vr = {v.name: v.valueReference for v in md.modelVariables}
+        types = {v.name: v.type for v in md.modelVariables}
+        self._unzipdir = extract(str(fmu_path))
+        self._fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._instantiated = False
+        try:
+            self._fmu.instantiate(loggingOn=False)
+            self._instantiated = True
+            self._fmu.setupExperiment(startTime=0.0, stopTime=stop)
+            reals = [(self._vr[k], float(v)) for k, v in pset.start_values().items() if types.get(k) == "Real"]
+            self._fmu.setReal([r for r, _ in reals], [v for _, v in reals])
+            if "stop_when_invalid" in self._vr:
+                self._fmu.setBoolean([self._vr["stop_when_invalid"]], [pset.stop_when_invalid])
+            self._fmu.enterInitializationMode()
+            self._fmu.exitInitializationMode()
+        except Exception:
+            self.close()
+            raise
+        self._vr_F = [self._vr["F"]]
+        self._vr_out = [self._vr[n] for n in self.OUTPUTS]
+        self._vr_valid = [self._vr["valid"]]
+
+    def set_load(self, F: float) -> None:
+        """Set the input F [N] (held over the next step)."""
+        self._fmu.setReal(self._vr_F, [float(F)])
+
+    def outputs(self) -> tuple[list[float], bool]:
+        """``([a, b, delta0, p_max, contact_area], valid)`` now (SI)."""
+        return self._fmu.getReal(self._vr_out), bool(self._fmu.getBoolean(self._vr_valid)[0])
+
+    def step(self, t: float, h: float) -> None:
+        """``doStep(t, h)``; raises fmpy's ``FMICallException`` if the FMU refuses it."""
+        self._fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(h))
+
+    def close(self) -> None:
+        """Terminate and free the instance, delete its extracted copy."""
+        if self._instantiated:
+            try:
+                self._fmu.terminate()
+            except Exception:  # noqa: BLE001 (a refused step may leave it in error state)
+                pass
+            self._fmu.freeInstance()
+            self._instantiated = False
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    def __enter__(self) -> FMUInstance:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def run_fmu(
     fmu_path: Path,
     pset: ParameterSet,
@@ -139,61 +232,24 @@ def run_fmu(
     applied (CSV columns :data:`SIM_COLUMNS`).  Raises :class:`FMUStepError` when the
     FMU refuses a step, with the rows up to then.
     """
-    from fmpy import extract, read_model_description  # noqa: PLC0415
-    from fmpy.fmi2 import FMU2Slave  # noqa: PLC0415
-
-    md = read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    types = {v.name: v.type for v in md.modelVariables}
-    unzipdir = extract(str(fmu_path))
     times = communication_points(stop, dt)
     loads = np.asarray(load.force(times), dtype=float)
-    real_out = [vr[n] for n in ("a", "b", "delta0", "p_max", "contact_area")]
     rows = np.zeros((len(times), 6))
     valid = np.zeros(len(times), dtype=bool)
-    done = 0
-    fmu = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipdir,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="cartilage_contact",
-    )
-    try:
-        fmu.instantiate(loggingOn=False)
-        try:
-            fmu.setupExperiment(startTime=0.0, stopTime=float(times[-1]))
-            reals = [(vr[k], float(v)) for k, v in pset.start_values().items() if types.get(k) == "Real"]
-            fmu.setReal([r for r, _ in reals], [v for _, v in reals])
-            if "stop_when_invalid" in vr:
-                fmu.setBoolean([vr["stop_when_invalid"]], [pset.stop_when_invalid])
-            fmu.enterInitializationMode()
-            fmu.exitInitializationMode()
-            vr_F = [vr["F"]]
-            vr_valid = [vr["valid"]]
-            step = 0
-            for n, t in enumerate(times):
-                fmu.setReal(vr_F, [loads[n]])
-                rows[n, 0] = loads[n]
-                rows[n, 1:] = fmu.getReal(real_out)
-                valid[n] = fmu.getBoolean(vr_valid)[0]
-                done = n + 1
-                if n + 1 < len(times):
-                    fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(times[n + 1] - t))
-                step += 1
-                if progress is not None and step % 1000 == 0:
-                    progress(1000)
-            fmu.terminate()
-        finally:
-            fmu.freeInstance()
-    except Exception as exc:  # fmpy raises FMICallException on a refused call
-        if done == 0:
-            raise
-        cols = _columns(times[:done], rows[:done], valid[:done])
-        raise FMUStepError(
-            f"the FMU refused the step at t = {times[done - 1]:g} s ({exc})", SimulationResult(cols)
-        ) from None
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)
+    with FMUInstance(fmu_path, pset, stop=float(times[-1])) as inst:
+        for n, t in enumerate(times):
+            inst.set_load(loads[n])
+            rows[n, 0] = loads[n]
+            rows[n, 1:], valid[n] = inst.outputs()
+            if n + 1 < len(times):
+                try:
+                    inst.step(t, times[n + 1] - t)
+                except Exception as exc:  # fmpy raises FMICallException on a refused step
+                    cols = _columns(times[: n + 1], rows[: n + 1], valid[: n + 1])
+                    message = f"the FMU refused the step at t = {t:g} s ({exc})"
+                    raise FMUStepError(message, SimulationResult(cols)) from None
+            if progress is not None and (n + 1) % 1000 == 0:
+                progress(1000)
     return SimulationResult(_columns(times, rows, valid))
 
 
