@@ -48,10 +48,10 @@ def reference_run(p: ContactParameters, times: np.ndarray, loads: np.ndarray) ->
         return coef_p0 * (KF / C) ** (2 / 3)
 
     out = {k: [] for k in ("a", "b", "delta0", "p_max", "contact_area")}
-    I = 0.0  # int_0^t F
+    F_int = 0.0  # int_0^t F
     J = 0.0  # int_0^t p0(tau) exp(-chi (t - tau)) dtau
     for n, (tn, Fn) in enumerate(zip(times, loads, strict=True)):
-        KF = Fn + chi * I
+        KF = Fn + chi * F_int
         a = (KF / C) ** (1 / 6)
         out["a"].append(a)
         out["b"].append(s * a)
@@ -69,7 +69,7 @@ def reference_run(p: ContactParameters, times: np.ndarray, loads: np.ndarray) ->
                 limit=200,
             )
             J = J * math.exp(-chi * h) + piece
-            I += Fn * h
+            F_int += Fn * h
     return {k: np.asarray(v) for k, v in out.items()}
 
 
