@@ -83,6 +83,9 @@ class CartilageContact(Fmi2Slave):
             self.register_variable(var, nested=False)
             if var.value_reference != index:  # pragma: no cover - guards the interface contract
                 raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, expected {index}")
+        # getter tables for the fast get_real / get_boolean below
+        self._real_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Real)}
+        self._boolean_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Boolean)}
 
     # ----------------------------------------------------------- registration
     def _make_variable(self, v):
@@ -109,6 +112,22 @@ class CartilageContact(Fmi2Slave):
         return cls(name, getter=getter, setter=setter, **kwargs)
 
     # ------------------------------------------------------------ set / get
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """As :meth:`Fmi2Slave.get_real`, through a table (called every step)."""
+        getters = self._real_getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Real!") from None
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        """As :meth:`Fmi2Slave.get_boolean`, through a table."""
+        getters = self._boolean_getters
+        try:
+            return [bool(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Boolean!") from None
+
     def _set_F(self, value: float) -> None:
         self._F = value
         self._out = None

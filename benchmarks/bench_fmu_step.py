@@ -1,0 +1,130 @@
+"""Cost of one co-simulation step of the CartilageContact FMU.
+
+``python benchmarks/bench_fmu_step.py [--steps N] [--repeat R]``
+
+One step = ``fmi2SetReal(F)``, ``fmi2DoStep``, ``fmi2GetReal`` of the six Real
+outputs and ``fmi2GetBoolean`` of ``valid``, called through fmpy's
+``FMU2Slave``.  The same loop runs, in the same process, on an empty pythonfmu
+FMU (built here into a temporary folder) with the same inputs and outputs
+(one Real input; six Real and one Boolean output; ``do_step`` does nothing),
+which measures what pythonfmu and fmpy cost by themselves.  Prints
+microseconds per step (best of R repeats) and the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+ROOT = Path(__file__).resolve().parents[1]
+for _src in (ROOT / "model", ROOT / "fmu_src"):
+    if str(_src) not in sys.path:
+        sys.path.append(str(_src))
+
+from cartilage_contact_fmu.build import build_python_fmu  # noqa: E402
+
+REAL_OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "theta")
+
+EMPTY_SLAVE = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class EmptyContact(Fmi2Slave):
+    """Same interface size as CartilageContact's step: 1 Real in, 6 Real + 1 Boolean out."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.F = 0.0
+        self.register_variable(Real("F", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        for name in {outputs!r}:
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.output))
+        self.valid = True
+        self.register_variable(
+            Boolean("valid", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete)
+        )
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def build_empty_fmu(outdir: Path) -> Path:
+    """An empty pythonfmu FMU with the interface size of one step."""
+    from pythonfmu import FmuBuilder
+
+    script = outdir / "empty_contact_slave.py"
+    script.write_text(EMPTY_SLAVE.format(outputs=REAL_OUTPUTS))
+    saved = list(sys.path)
+    try:
+        return FmuBuilder.build_FMU(script, dest=outdir / "EmptyContact.fmu")
+    finally:
+        sys.path[:] = saved
+
+
+def time_steps(fmu: Path, loads: np.ndarray, repeat: int) -> float:
+    """Best time per step [s] over ``repeat`` runs of ``len(loads)`` steps."""
+    md = read_model_description(str(fmu))
+    folder = extract(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    F_vr = [vr["F"]]
+    real_vrs = [vr[n] for n in REAL_OUTPUTS]
+    bool_vrs = [vr["valid"]]
+    best = np.inf
+    for _ in range(repeat):
+        slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b"
+        )
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        set_real, do_step, get_real, get_boolean = slave.setReal, slave.doStep, slave.getReal, slave.getBoolean
+        t = 0.0
+        start = time.perf_counter()
+        for F in loads:
+            set_real(F_vr, [F])
+            do_step(t, 1.0)
+            get_real(real_vrs)
+            get_boolean(bool_vrs)
+            t += 1.0
+        elapsed = time.perf_counter() - start
+        slave.terminate()
+        slave.freeInstance()
+        best = min(best, elapsed / len(loads))
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    t = np.arange(args.steps, dtype=float)
+    loads = [float(F) for F in 1500.0 * np.minimum(t / 120.0, 1.0)]  # ramp, then held: a valid history
+    with tempfile.TemporaryDirectory(prefix="bench_fmu_step_") as tmp:
+        tmp = Path(tmp)
+        contact = build_python_fmu(tmp / "contact")
+        (tmp / "empty").mkdir()
+        empty = build_empty_fmu(tmp / "empty")
+        # interleave so that both see the same machine state
+        t_contact = time_steps(contact, loads, args.repeat)
+        t_empty = time_steps(empty, loads, args.repeat)
+        t_contact = min(t_contact, time_steps(contact, loads, args.repeat))
+        t_empty = min(t_empty, time_steps(empty, loads, args.repeat))
+    print(f"steps per run: {args.steps}, best of {2 * args.repeat} runs")
+    print(f"CartilageContact FMU : {t_contact * 1e6:8.2f} us/step")
+    print(f"empty pythonfmu FMU  : {t_empty * 1e6:8.2f} us/step")
+    print(f"ratio                : {t_contact / t_empty:8.2f}  (target <= 2)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
