@@ -164,14 +164,14 @@ def _check_discrete_lcp(solver: ThinLayerSolver, r, rtol: float = 1e-9) -> None:
 
 
 def test_non_paraboloid_gap_equilibrium_and_complementarity():
-    """Paraboloid plus a smooth Gaussian bump off the centre, and a quartic term: no closed form."""
+    """Paraboloid plus a smooth Gaussian protrusion off the centre, and a quartic term: no closed form."""
     p = CASES["s<1"]
     base = paraboloid_gap(p)
     c = p.derived()
     F0 = 1500.0
 
     def gap(x1, x2):
-        bump = -4e-6 * np.exp(-((x1 - 1.5e-3) ** 2 + (x2 + 0.5e-3) ** 2) / (2 * (1.0e-3) ** 2))
+        bump = -3e-4 * np.exp(-((x1 - 5e-3) ** 2 + (x2 + 2e-3) ** 2) / (2 * (3e-3) ** 2))
         return base(x1, x2) + bump + 2e5 * x1**4
 
     grid = grid_for_parameters(c, 3 * F0, 80)
@@ -182,7 +182,7 @@ def test_non_paraboloid_gap_equilibrium_and_complementarity():
         assert r.load_error < 1e-12
         assert r.complementarity_error < 1e-9
     # the bump (a local protrusion, negative gap) pulls the pressure peak towards it
-    assert r.p_max_location[0] > 0.0 and r.p_max_location[1] < 0.0
+    assert r.p_max_location[0] > 5e-5 and r.p_max_location[1] < -2e-5, r.p_max_location
 
 
 def test_load_drop_shrinks_contact_and_keeps_equilibrium():

@@ -528,6 +528,8 @@ class ThinLayerSolver:
         self.cell = grid.h1 * grid.h2
         self._factor_key: tuple | None = None
         self._factor = None
+        #: number of sparse LU factorisations so far (for benchmarks)
+        self.factorizations = 0
         self.reset()
 
     # -- state -------------------------------------------------------------------
@@ -547,6 +549,7 @@ class ThinLayerSolver:
             A_SS = (c * self.A[idx][:, idx]).tocsc()
             self._factor = spla.splu(A_SS, permc_spec="MMD_AT_PLUS_A")
             self._factor_key = key
+            self.factorizations += 1
         return self._factor
 
     def _solve_lcp(self, F: float, c: float, lapq: np.ndarray, S0: np.ndarray) -> tuple[np.ndarray, float, int, float]:
