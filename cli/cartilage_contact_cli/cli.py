@@ -218,13 +218,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from .plotting import plot_sweep  # noqa: PLC0415
 
         title = f"{pset.source}: {load.describe()}; p_max at t = {T:g} s"
-        plot_sweep(names, [v.values for v in varies], [v.log for v in varies], kept["p_max"], png_path, title)
+        labels = [_label(name) for name in names]
+        plot_sweep(labels, [v.values for v in varies], [v.log for v in varies], kept["p_max"], png_path, title)
     p = kept["p_max"]
     print(
         f"{grid.size} parameter sets to {csv_path} in {elapsed:.3g} s; p_max at t = {T:g} s from "
         f"{p.min():.6g} to {p.max():.6g} Pa"
     )
     return 0
+
+
+def _label(name: str) -> str:
+    """Axis label ``name [unit]`` from the FMI interface table."""
+    from cartilage_contact_fmu.interface import VARIABLES  # noqa: PLC0415
+
+    units = {v.name: v.unit for v in VARIABLES}
+    unit = units.get(name.replace("both.", "body1."))
+    return f"{name} [{unit}]" if unit else name
 
 
 # ----------------------------------------------------------------------------- presets
