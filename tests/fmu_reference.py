@@ -46,11 +46,31 @@ def parameters_from_md(md, overrides: Mapping[str, float]) -> dict[str, float]:
     return values
 
 
+def principal_radii(p: Mapping[str, float]) -> tuple[float, float, float]:
+    """Effective radii R1 (a axis), R2 (b axis) [m] and the angle theta [rad]
+    from body 1's x1 axis to the a axis.  Aligned bones: eq. (1.1Ph2).
+    Misaligned (psi != 0): eigen-decomposition of the gap's Hessian
+    ``diag(1/R1^(1), 1/R2^(1)) + Rot(psi) diag(1/R1^(2), 1/R2^(2)) Rot(psi)^T``,
+    the a axis being the principal direction within 45 degrees of x1."""
+    psi = p.get("psi", 0.0)
+    if psi == 0.0:
+        return 1.0 / (1.0 / p["body1.R1"] + 1.0 / p["body2.R1"]), 1.0 / (1.0 / p["body1.R2"] + 1.0 / p["body2.R2"]), 0.0
+    rot = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
+    H = (
+        np.diag([1.0 / p["body1.R1"], 1.0 / p["body1.R2"]])
+        + rot @ np.diag([1.0 / p["body2.R1"], 1.0 / p["body2.R2"]]) @ rot.T
+    )
+    kappa, vectors = np.linalg.eigh(H)
+    angles = np.arctan2(vectors[1], vectors[0])
+    angles = (angles + math.pi / 2) % math.pi - math.pi / 2  # direction, not orientation
+    j = int(np.argmin(np.abs(angles)))
+    return 1.0 / kappa[j], 1.0 / kappa[1 - j], float(angles[j])
+
+
 def constants(p: Mapping[str, float]) -> dict[str, float]:
     """R1, R2 [m] (eq. 1.1Ph2), s (eq. 3.9), m [Pa/m3] (eq. 1.10),
     chi [1/s] (corrected), C [N/m6] (eq. 2.7Ph, printed form)."""
-    R1 = 1.0 / (1.0 / p["body1.R1"] + 1.0 / p["body2.R1"])
-    R2 = 1.0 / (1.0 / p["body1.R2"] + 1.0 / p["body2.R2"])
+    R1, R2, _ = principal_radii(p)
     q = (R1 - R2) / (6.0 * R1)
     s = math.sqrt(math.sqrt(q * q + R2 / R1) - q)
     h1, h2 = p["body1.h"], p["body2.h"]

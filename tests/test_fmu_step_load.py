@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmu_reference import PARAMETER_SETS, constants, held_history, parameters_from_md, state
+from fmu_reference import PARAMETER_SETS, constants, held_history, parameters_from_md, principal_radii, state
 from fmu_runner import simulate_held, unpacked
 from numpy.testing import assert_allclose
 
@@ -99,3 +99,20 @@ def test_zero_permeability_has_no_creep(fmu):
             assert_allclose(
                 getattr(run, side)[key], elastic[key], rtol=RTOL, atol=0.0, err_msg=f"k = 0: {key} ({side})"
             )
+
+
+@pytest.mark.parametrize("psi", [0.4, -1.1])
+def test_misaligned_bones_step_load(fmu, psi):
+    """psi != 0: theta and the principal radii from the gap's Hessian (numpy
+    eigh in the test), then the same closed form along the rotated axes."""
+    md, _ = unpacked(str(fmu))
+    overrides = {"psi": psi}
+    p = parameters_from_md(md, overrides)
+    R1, R2, theta = principal_radii(p)
+    t = np.arange(0.0, 300.0, 10.0)
+    loads = np.full(t.size, 800.0)
+    run = simulate_held(fmu, t, loads, 300.0, overrides)
+    assert_allclose(run.end["theta"], theta, rtol=1e-12, err_msg="theta")
+    assert abs(theta) <= np.pi / 4 and theta != 0.0
+    assert_allclose([run.calculated["R1"], run.calculated["R2"]], [R1, R2], rtol=1e-12, err_msg="principal radii")
+    _compare(run, held_history(t, loads, 300.0, p), f"psi = {psi}")
