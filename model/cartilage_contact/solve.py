@@ -1,0 +1,308 @@
+"""Command ``python -m cartilage_contact.solve``: run the numerical thin-layer solver
+(:mod:`cartilage_contact.numerical_solver`) through a load history and write a CSV.
+
+    python -m cartilage_contact.solve --params default --load step:1000 --stop 2000 \\
+        --dt 10 --grid 128 --csv out.csv
+
+``--params``: ``default`` or a TOML/JSON file keyed by the FMI parameter names
+(``body1.h = 2e-3`` or a ``[body1]`` table; SI units; ``stop_when_invalid`` is
+accepted and ignored).  ``--load``: ``step:F0``, ``ramp:F1:T1`` (``F1 t/T1`` up to
+``T1``, then held) or ``csv:FILE`` (columns ``time,F``; linear in between, the last
+value held).  ``--gap FILE`` replaces the paraboloid gap of the parameters by a
+height grid: ``.npz`` with arrays ``x1``, ``x2``, ``phi`` [m], or a CSV with columns
+``x1,x2,phi`` covering a tensor grid; the solver grid is the largest rectangle
+centred on the origin inside it.  Output columns:
+``time,F,delta0,a,b,theta,p_max,contact_area,load_error`` (SI units; ``a``, ``b``,
+``theta`` of the ellipse fitted to the contact region).
+
+Bad input: a message naming the problem on stderr, exit status 2.  The physics
+lives in :func:`simulate`; everything else here is argument and file handling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import tomllib
+
+from .numerical_solver import (
+    SolverError,
+    SolverGrid,
+    StepResult,
+    ThinLayerSolver,
+    gap_from_height_grid,
+    grid_for_parameters,
+    paraboloid_gap,
+)
+from .parameters import ContactParameters, ParameterError
+
+__all__ = ["simulate", "main", "InputError", "CSV_COLUMNS"]
+
+CSV_COLUMNS = ("time", "F", "delta0", "a", "b", "theta", "p_max", "contact_area", "load_error")
+
+LoadFunction = Callable[[np.ndarray], np.ndarray]
+
+
+class InputError(ValueError):
+    """Bad command-line input (the message names it)."""
+
+
+# ----------------------------------------------------------------------------- physics
+
+
+def simulate(
+    params: ContactParameters,
+    load: LoadFunction,
+    stop: float,
+    dt: float,
+    n: int,
+    gap: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[list[StepResult], SolverGrid]:
+    """Run the solver on time nodes ``0, dt, 2 dt, ..., stop`` [s] (the last step shortened).
+
+    Parameters
+    ----------
+    params : ContactParameters
+        Layers (m, chi) and, unless ``gap`` is given, the paraboloid gap (eq. (1.1Ph2), psi).
+    load : callable
+        ``F(t)`` [N], vectorised; linear between time nodes in the solver.
+    stop, dt : float
+        End time and time step [s].
+    n : int
+        Grid intervals along the longer side (square cells).
+    gap : (x1, x2, phi), optional
+        Height grid of the gap [m].
+
+    Returns
+    -------
+    results, grid
+        One :class:`StepResult` per time node, and the grid used.  For a paraboloid
+        gap the domain holds the closed-form ellipse of ``max K F`` with a margin of
+        1.3 and is enlarged (up to twice, by 1.5) if the contact reaches its border.
+    """
+    const = params.derived()
+    k = max(1, math.ceil(stop / dt - 1e-9))
+    times = np.minimum(np.arange(k + 1) * dt, stop)
+    times[-1] = stop
+    loads = np.asarray(load(times), dtype=float)
+    if not np.all(np.isfinite(loads)):
+        raise InputError("the load history has non-finite values")
+    if gap is not None:
+        x1, x2, phi = gap
+        L1 = min(-x1[0], x1[-1])
+        L2 = min(-x2[0], x2[-1])
+        if not (L1 > 0 and L2 > 0):
+            raise InputError("--gap: the height grid must contain the origin in its interior")
+        n1, n2 = (n, max(4, 2 * round(0.5 * n * L2 / L1))) if L1 >= L2 else (max(4, 2 * round(0.5 * n * L1 / L2)), n)
+        grid = SolverGrid(n1, n2, L1, L2)
+        solver = ThinLayerSolver(gap_from_height_grid(x1, x2, phi), grid, const.m, const.chi)
+        return [solver.step(float(t), float(F)) for t, F in zip(times, loads, strict=True)], grid
+    pos = np.maximum(loads, 0.0)
+    F_int = np.concatenate([[0.0], np.cumsum(0.5 * (pos[1:] + pos[:-1]) * np.diff(times))])
+    KF_max = float(np.max(pos + const.chi * F_int))
+    if KF_max <= 0.0:
+        KF_max = 1.0
+    margin = 1.3
+    for _ in range(3):
+        grid = grid_for_parameters(const, KF_max, n, margin=margin)
+        solver = ThinLayerSolver(paraboloid_gap(params), grid, const.m, const.chi)
+        try:
+            return [solver.step(float(t), float(F)) for t, F in zip(times, loads, strict=True)], grid
+        except SolverError as exc:
+            if "grid border" not in str(exc):
+                raise
+            margin *= 1.5
+    raise SolverError(f"contact region still reaches the grid border with margin {margin / 1.5:g}")
+
+
+# ----------------------------------------------------------------------------- input
+
+
+def _flatten(data: dict, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def read_parameters(spec: str) -> ContactParameters:
+    """``default`` or a TOML/JSON file keyed by FMI names; validated."""
+    if spec == "default":
+        return ContactParameters().validate()
+    path = Path(spec)
+    if not path.is_file():
+        raise InputError(f"--params {spec!r}: no such file (or use 'default')")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"--params {spec}: cannot parse ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"--params {spec}: must hold a table keyed by parameter names")
+    values = _flatten(data)
+    values.pop("stop_when_invalid", None)
+    for key, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise InputError(f"--params {spec}: {key} = {value!r} is not a number")
+        try:
+            values[key] = float(value)  # TOML has no inf literal in every writer: "inf" strings allowed
+        except ValueError:
+            raise InputError(f"--params {spec}: {key} = {value!r} is not a number") from None
+    try:
+        return ContactParameters.from_fmi(values).validate()
+    except KeyError as exc:
+        raise InputError(f"--params {spec}: {exc.args[0]}") from None
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{what} = {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what} = {text!r} must be finite")
+    return value
+
+
+def parse_load(spec: str) -> LoadFunction:
+    """``step:F0``, ``ramp:F1:T1`` or ``csv:FILE`` -> vectorised ``F(t)`` [N]."""
+    kind, _, rest = spec.partition(":")
+    if kind == "step":
+        F0 = _number(rest, f"--load {spec!r}: F0")
+        return lambda t: np.full_like(np.asarray(t, dtype=float), F0)
+    if kind == "ramp":
+        parts = rest.split(":")
+        if len(parts) != 2:
+            raise InputError(f"--load {spec!r}: expected ramp:F1:T1 (F1 in N, T1 in s)")
+        F1 = _number(parts[0], f"--load {spec!r}: F1")
+        T1 = _number(parts[1], f"--load {spec!r}: T1")
+        if T1 <= 0.0:
+            raise InputError(f"--load {spec!r}: T1 = {T1!r} must be > 0")
+        return lambda t: F1 * np.clip(np.asarray(t, dtype=float) / T1, 0.0, 1.0)
+    if kind == "csv":
+        path = Path(rest)
+        if not path.is_file():
+            raise InputError(f"--load {spec!r}: no such file {rest!r}")
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = [r for r in csv.reader(line for line in fh if not line.lstrip().startswith("#")) if r]
+        header = [h.strip() for h in rows[0]] if rows else []
+        if "time" not in header or "F" not in header:
+            raise InputError(f"--load {spec!r}: the CSV header must name the columns time and F")
+        it, iF = header.index("time"), header.index("F")
+        t = np.array([_number(r[it], f"{rest}, line {k + 2}: time") for k, r in enumerate(rows[1:])])
+        F = np.array([_number(r[iF], f"{rest}, line {k + 2}: F") for k, r in enumerate(rows[1:])])
+        if t.size == 0:
+            raise InputError(f"--load {spec!r}: no samples")
+        if np.any(np.diff(t) <= 0.0):
+            raise InputError(f"--load {spec!r}: times must increase strictly")
+        return lambda s: np.interp(np.asarray(s, dtype=float), t, F)
+    raise InputError(f"--load {spec!r}: unknown load kind {kind!r}; use step:F0, ramp:F1:T1 or csv:FILE")
+
+
+def read_gap(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Height grid ``(x1, x2, phi[i, j])`` [m] from ``.npz`` or CSV (module docstring)."""
+    path = Path(spec)
+    if not path.is_file():
+        raise InputError(f"--gap {spec!r}: no such file")
+    if path.suffix.lower() == ".npz":
+        with np.load(path) as z:
+            missing = [k for k in ("x1", "x2", "phi") if k not in z]
+            if missing:
+                raise InputError(f"--gap {spec}: missing arrays {missing} (need x1, x2, phi)")
+            x1, x2, phi = (np.asarray(z[k], dtype=float) for k in ("x1", "x2", "phi"))
+    else:
+        try:
+            data = np.genfromtxt(path, delimiter=",", names=True)
+        except ValueError as exc:
+            raise InputError(f"--gap {spec}: cannot read CSV ({exc})") from None
+        if data.dtype.names is None or not {"x1", "x2", "phi"} <= set(data.dtype.names):
+            raise InputError(f"--gap {spec}: the CSV header must name the columns x1, x2, phi")
+        x1, x2 = np.unique(data["x1"]), np.unique(data["x2"])
+        if x1.size * x2.size != data.size:
+            raise InputError(f"--gap {spec}: the points do not form a full tensor grid")
+        phi = np.full((x1.size, x2.size), np.nan)
+        phi[np.searchsorted(x1, data["x1"]), np.searchsorted(x2, data["x2"])] = data["phi"]
+    if phi.shape != (x1.size, x2.size):
+        raise InputError(f"--gap {spec}: phi has shape {phi.shape}, expected ({x1.size}, {x2.size})")
+    if not np.all(np.isfinite(phi)):
+        raise InputError(f"--gap {spec}: phi must be finite everywhere")
+    return x1, x2, phi
+
+
+# ----------------------------------------------------------------------------- command
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m cartilage_contact.solve", description=__doc__.splitlines()[0])
+    ap.add_argument("--params", required=True, help="'default' or a TOML/JSON file keyed by FMI names")
+    ap.add_argument("--load", required=True, help="step:F0 | ramp:F1:T1 | csv:FILE (columns time,F)")
+    ap.add_argument("--stop", required=True, help="end time [s]")
+    ap.add_argument("--dt", required=True, help="time step [s]")
+    ap.add_argument("--grid", required=True, help="grid intervals along the longer side (>= 8)")
+    ap.add_argument("--gap", help="height grid of the gap (.npz with x1, x2, phi, or CSV x1,x2,phi)")
+    ap.add_argument("--csv", required=True, help="output CSV file ('-' = stdout)")
+    return ap
+
+
+def write_csv(results: Sequence[StepResult], out) -> None:
+    """Write the rows ``CSV_COLUMNS`` (SI units)."""
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for r in results:
+        g = r.geometry
+        w.writerow([repr(float(v)) for v in (r.time, r.F, r.delta0, g.a, g.b, g.theta, r.p_max, g.area, r.load_error)])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status (0 ok, 2 bad input, 1 solver failure)."""
+    args = _parser().parse_args(argv)
+    try:
+        params = read_parameters(args.params)
+        load = parse_load(args.load)
+        stop = _number(args.stop, "--stop")
+        dt = _number(args.dt, "--dt")
+        if stop <= 0.0:
+            raise InputError(f"--stop = {args.stop!r} must be > 0")
+        if dt <= 0.0:
+            raise InputError(f"--dt = {args.dt!r} must be > 0")
+        if stop / dt > 1e6:
+            raise InputError(f"--stop/--dt = {stop / dt:g} time steps: more than 1e6")
+        try:
+            n = int(args.grid)
+        except ValueError:
+            raise InputError(f"--grid = {args.grid!r} is not an integer") from None
+        if not 8 <= n <= 4096:
+            raise InputError(f"--grid = {n} must be between 8 and 4096")
+        gap = read_gap(args.gap) if args.gap else None
+        results, _ = simulate(params, load, stop, dt, n, gap)
+    except (InputError, ParameterError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (SolverError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    if args.csv == "-":
+        write_csv(results, sys.stdout)
+    else:
+        try:
+            with open(args.csv, "w", newline="", encoding="utf-8") as fh:
+                write_csv(results, fh)
+        except OSError as exc:
+            print(f"error: --csv {args.csv!r}: {exc.strerror}", file=sys.stderr)
+            return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
