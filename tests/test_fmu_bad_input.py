@@ -6,6 +6,9 @@ messages only then)."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,7 +71,8 @@ def test_non_finite_load_refused(instance, fmu, bad):
 def test_invalid_parameters_refused_at_initialization(instance, overrides, named):
     with pytest.raises(FMICallException) as excinfo:
         instance.initialize(overrides)
-    assert excinfo.value.function == "fmi2ExitInitializationMode"
+    # pythonfmu 0.7.0 can only report fmi2Fatal from fmi2ExitInitializationMode
+    assert excinfo.value.function == "fmi2ExitInitializationMode" and excinfo.value.status == FATAL
     errors = instance.messages_with(ERROR)
     assert len(errors) == 1 and "initialization refused" in errors[0] and named in errors[0], errors
     # fmi2Reset recovers: a valid initialization and step afterwards
@@ -157,3 +161,70 @@ def test_decrease_slower_than_chi_F_stays_valid(instance, fmu, rate, valid):
         for key in OUTPUTS:
             assert_allclose(run.end[key], ref["end"][key], rtol=1e-10, err_msg=f"slow decrease: {key}")
         assert instance.messages_with(WARNING) == []
+
+
+def test_getters_during_initialization_never_nan(instance):
+    """In initialization mode with an invalid parameter set, every Real reads
+    as a number (0 for the derived values), and the refused exit names it."""
+    instance.slave.setupExperiment(startTime=0.0)
+    instance.slave.enterInitializationMode()
+    instance.set("F", 500.0)
+    before = {v.name: instance.get(v.name) for v in instance.md.modelVariables}
+    assert before["a"] > 0.0 and before["chi"] > 0.0  # defaults are valid: provisional values
+    instance.set("body2.h", -1.0)
+    during = {v.name: instance.get(v.name) for v in instance.md.modelVariables}
+    assert all(math.isfinite(float(v)) for v in during.values()), during
+    assert during["a"] == 0.0 and during["chi"] == 0.0
+    with pytest.raises(FMICallException):
+        instance.slave.exitInitializationMode()
+    assert any("body2.h" in m for m in instance.messages_with(ERROR))
+
+
+CHILD = r"""
+import gc, sys
+sys.path.insert(0, sys.argv[1])
+from fmpy.fmi1 import FMICallException
+from fmu_runner import FmuInstance
+
+def refused(call):
+    try:
+        call()
+    except FMICallException as exc:
+        return exc.status
+    raise AssertionError("call was not refused")
+
+for cycle in range(5):
+    inst = FmuInstance(sys.argv[2])
+    assert refused(lambda: inst.initialize({"body1.mu_s": 0.0})) == 4
+    inst.slave.reset()
+    inst.initialize({})
+    assert refused(lambda: inst.slave.setReal([inst.vr["a"]], [1.0])) == 4   # an output is not settable
+    inst.slave.reset()
+    inst.initialize({})
+    bad = inst.slave.deSerializeFMUstate(b"not a state")
+    assert refused(lambda: inst.slave.setFMUstate(bad)) == 4
+    inst.slave.reset()
+    inst.initialize({})
+    inst.set_load(100.0)
+    inst.do_step(0.0, 1.0)
+    assert inst.get("a") > 0.0
+    inst.free()
+    del inst
+    gc.collect()
+print("survived")
+"""
+
+
+def test_refused_calls_do_not_crash_the_host(python_fmu):
+    """Refused calls of the pythonfmu FMU (fmi2Fatal from its wrapper), then
+    reset, re-use and free, several times, with garbage collection: the host
+    process survives.  Run in a child process, so a crash fails this test
+    instead of killing the test session."""
+    tests_dir = str(Path(__file__).resolve().parent)
+    result = subprocess.run(
+        [sys.executable, "-X", "faulthandler", "-c", CHILD, tests_dir, str(python_fmu)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0 and "survived" in result.stdout, result.stderr[-3000:]

@@ -21,9 +21,15 @@ Behaviour (DESIGN.md section 3)
   with one warning; with ``stop_when_invalid = true`` that step is refused
   instead (error message, state not advanced).
 * Invalid parameters: ``fmi2ExitInitializationMode`` logs an error naming the
-  parameter and the rule, then raises; the pythonfmu 0.7.0 wrapper turns any
-  Python exception into ``fmi2Fatal`` (it has no path to ``fmi2Error`` there;
-  a returned ``False`` is ignored).  ``fmi2Reset`` recovers.
+  parameter and the rule, then fails through :meth:`CartilageContact._fail`:
+  the pythonfmu 0.7.0 wrapper turns a Python exception into ``fmi2Fatal`` (it
+  has no path to ``fmi2Error`` there; a returned ``False`` is ignored), and
+  ``_fail`` balances the wrapper's double release of the slave object, which
+  would otherwise crash the host at ``fmi2FreeInstance``.  ``fmi2Reset``
+  recovers; ``fmi2DoStep`` before a successful initialization is refused.
+  No other exception leaves the slave: getters and setters of value
+  references that do not exist or are not settable, and FMU states that are
+  not this FMU's, are refused the same way.
 * pythonfmu forwards log messages only when logging is on
   (``loggingOn`` at instantiation or ``fmi2SetDebugLogging``).
 
@@ -38,11 +44,12 @@ J because ``p0 - chi J`` cancels digits once ``chi t >> 1``.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
-from typing import Any
+from typing import Any, NoReturn
 
-from cartilage_contact import ContactParameters, HistoryState, LoadHistory, ParameterError
+from cartilage_contact import ContactOutputs, ContactParameters, HistoryState, LoadHistory, ParameterError
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
@@ -53,6 +60,8 @@ STATE_FORMAT = "CartilageContact/fmu-state/1"
 
 _REAL_PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter" and v.type == "Real")
 _HISTORY_FIELDS = ("time", "F_int", "KF_end", "p_centre", "KF_applied", "valid")
+#: Outputs while the parameters are invalid (before a successful initialization).
+_NO_CONTACT = ContactOutputs(a=0.0, b=0.0, delta0=0.0, p_max=0.0, contact_area=0.0, valid=True, KF=0.0)
 
 
 class CartilageContact(Fmi2Slave):
@@ -86,6 +95,10 @@ class CartilageContact(Fmi2Slave):
         # getter tables for the fast get_real / get_boolean below
         self._real_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Real)}
         self._boolean_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Boolean)}
+        self._real_setters = {vr: var.setter for vr, var in self.vars.items() if isinstance(var, Real) and var.setter}
+        self._boolean_setters = {
+            vr: var.setter for vr, var in self.vars.items() if isinstance(var, Boolean) and var.setter
+        }
 
     # ----------------------------------------------------------- registration
     def _make_variable(self, v):
@@ -103,9 +116,9 @@ class CartilageContact(Fmi2Slave):
             getter = lambda name=name: self._par[name]  # noqa: E731
             setter = lambda value, name=name: self._set_parameter(name, value)  # noqa: E731
         elif name == "F_int":
-            getter, setter = (lambda: self._current_history().state.F_int), None
+            getter, setter = self._F_int, None
         elif name == "theta" or v.causality == "calculatedParameter":
-            getter, setter = (lambda name=name: getattr(self._current_history().const, name)), None
+            getter, setter = (lambda name=name: self._constant(name)), None
         else:  # outputs with feedthrough of F
             getter, setter = (lambda name=name: getattr(self._outputs(), name)), None
         cls = Real if v.type == "Real" else Boolean
@@ -118,7 +131,7 @@ class CartilageContact(Fmi2Slave):
         try:
             return [float(getters[vr]()) for vr in vrs]
         except KeyError as exc:
-            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Real!") from None
+            self._fail(f"fmi2GetReal: value reference {exc.args[0]} is not a Real of this FMU")
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         """As :meth:`Fmi2Slave.get_boolean`, through a table."""
@@ -126,7 +139,55 @@ class CartilageContact(Fmi2Slave):
         try:
             return [bool(getters[vr]()) for vr in vrs]
         except KeyError as exc:
-            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Boolean!") from None
+            self._fail(f"fmi2GetBoolean: value reference {exc.args[0]} is not a Boolean of this FMU")
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """As :meth:`Fmi2Slave.set_real`; a value reference that is not a
+        settable Real is refused through :meth:`_fail`."""
+        setters = self._real_setters
+        for vr, value in zip(vrs, values, strict=True):
+            setter = setters.get(vr)
+            if setter is None:
+                self._fail(f"fmi2SetReal: value reference {vr} is not a settable Real of this FMU")
+            setter(value)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        """As :meth:`Fmi2Slave.set_boolean`, refusing what is not a settable Boolean."""
+        setters = self._boolean_setters
+        for vr, value in zip(vrs, values, strict=True):
+            setter = setters.get(vr)
+            if setter is None:
+                self._fail(f"fmi2SetBoolean: value reference {vr} is not a settable Boolean of this FMU")
+            setter(bool(value))
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        self._fail("fmi2GetInteger: this FMU has no Integer variables")
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._fail("fmi2SetInteger: this FMU has no Integer variables")
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self._fail("fmi2GetString: this FMU has no String variables")
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._fail("fmi2SetString: this FMU has no String variables")
+
+    def _fail(self, message: str) -> NoReturn:
+        """Log ``message`` as an error and fail the current FMI call.
+
+        pythonfmu 0.7.0's C wrapper turns a Python exception into
+        ``fmi2Fatal`` (its only non-OK status outside ``fmi2DoStep``), but on
+        the way it releases its references to the slave object, its class and
+        its log queue without forgetting them, and releases them again in
+        ``fmi2FreeInstance``/``fmi2Reset``: a plain ``raise`` makes the host
+        crash later (double free).  One extra reference to each of the three,
+        owned by nobody, balances that; if the wrapper ever stops releasing
+        twice, the cost is a small leak, never a crash.
+        """
+        self.log(message, Fmi2Status.error)
+        for obj in (self, type(self), self.log_queue):
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+        raise RuntimeError(message)
 
     def _set_F(self, value: float) -> None:
         self._F = value
@@ -143,9 +204,9 @@ class CartilageContact(Fmi2Slave):
     def _parameters(self) -> ContactParameters:
         return ContactParameters.from_fmi({name: self._par[name] for name in _REAL_PARAMETERS})
 
-    def _current_history(self) -> LoadHistory:
+    def _current_history(self) -> LoadHistory | None:
         """The load history; before initialization a provisional one built
-        from the parameters set so far (default constants if they are invalid)."""
+        from the parameters set so far, ``None`` while they are invalid."""
         history = self._history
         if history is None:
             history = self._provisional
@@ -153,18 +214,30 @@ class CartilageContact(Fmi2Slave):
                 try:
                     const = self._parameters().derived()
                 except ParameterError:
-                    const = ContactParameters().derived()
+                    return None
                 history = self._provisional = LoadHistory(const, HistoryState(time=self._start_time))
         return history
 
-    def _outputs(self):
+    def _outputs(self) -> ContactOutputs:
         out = self._out
         if out is None:
+            history = self._current_history()
+            if history is None:
+                return _NO_CONTACT
             F = self._F
             if not math.isfinite(F):
                 F = self._F_held
-            out = self._out = self._current_history().outputs(F)
+            out = self._out = history.outputs(F)
         return out
+
+    def _F_int(self) -> float:
+        history = self._current_history()
+        return 0.0 if history is None else history.state.F_int
+
+    def _constant(self, name: str) -> float:
+        """A derived constant; 0 while the parameters are invalid (never NaN)."""
+        history = self._current_history()
+        return 0.0 if history is None else getattr(history.const, name)
 
     # --------------------------------------------------------- FMI calls
     def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
@@ -176,8 +249,7 @@ class CartilageContact(Fmi2Slave):
         try:
             const = self._parameters().derived()
         except ParameterError as exc:
-            self.log(f"initialization refused: {exc}", Fmi2Status.error)
-            raise
+            self._fail(f"initialization refused: {exc}")
         self._history = LoadHistory(const, HistoryState(time=self._start_time))
         self._provisional = None
         self._out = None
@@ -239,8 +311,9 @@ class CartilageContact(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        if state.get("format") != STATE_FORMAT:
-            raise ValueError(f"not a {STATE_FORMAT} FMU state: format = {state.get('format')!r}")
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            reason = state.get("error", "") if isinstance(state, dict) else ""
+            self._fail(f"fmi2SetFMUstate: not a {STATE_FORMAT} FMU state {reason}".rstrip())
         self._par = dict(state["parameters"])
         self._F = state["F"]
         self._F_held = state["F_held"]
@@ -261,7 +334,11 @@ class CartilageContact(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        decoded = json.loads(state.decode("utf-8"))
-        if not isinstance(decoded, dict) or decoded.get("format") != STATE_FORMAT:
-            raise ValueError(f"not a serialized {STATE_FORMAT} FMU state")
+        # no exception may leave the slave (see _fail); a bad blob is refused by _set_fmu_state
+        try:
+            decoded = json.loads(state.decode("utf-8"))
+        except ValueError as exc:
+            return {"format": None, "error": f"(undecodable: {exc})"}
+        if not isinstance(decoded, dict):
+            return {"format": None, "error": "(not a JSON object)"}
         return decoded
