@@ -78,6 +78,7 @@ def _key_line(text: str, key: str) -> int | None:
     q = "[\"']?"
     patterns = [
         rf"^\s*{q}{re.escape(key)}{q}\s*[=:]",
+        rf"[\"']{re.escape(key)}[\"']\s*[=:]",
         rf"^\s*{q}{re.escape(head)}{q}\s*\.\s*{q}{re.escape(leaf)}{q}\s*=",
     ]
     lines = text.splitlines()
