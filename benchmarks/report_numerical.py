@@ -38,19 +38,17 @@ def _order(e: list[float]) -> list[str]:
     return out
 
 
-def _discrete_centre(const, KF: np.ndarray, dt: float) -> np.ndarray:
+def _discrete_centre(const, KF: np.ndarray, times: np.ndarray) -> np.ndarray:
     """Centre pressure of the closed form through the solver's time scheme: p0(t_n) from
-    eq. (3.11), then the trapezoidal K^-1 (isolates the spatial error)."""
+    eq. (3.11), then the trapezoidal K^-1 on the time nodes ``times`` (isolates the spatial error)."""
     p0 = const.p0_coef * (np.maximum(KF, 0.0) / const.C) ** (2.0 / 3.0)
     chi = const.chi
     P = np.zeros_like(p0)
+    P[0] = p0[0]
     I_prev = 0.0
-    for n in range(len(p0)):
-        if n == 0:
-            P[0] = p0[0]
-            continue
-        c = 1.0 + 0.5 * chi * dt
-        P[n] = (p0[n] - chi * (I_prev + 0.5 * dt * P[n - 1])) / c
+    for n in range(1, len(p0)):
+        dt = times[n] - times[n - 1]
+        P[n] = (p0[n] - chi * (I_prev + 0.5 * dt * P[n - 1])) / (1.0 + 0.5 * chi * dt)
         I_prev += 0.5 * dt * (P[n - 1] + P[n])
     return P
 
@@ -71,13 +69,22 @@ def _centre_continuous(const, load: str, F: float, T: float) -> float:
     return p0(T) - chi * J
 
 
+def _rms(x: list[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
 def paraboloid_table(grids: tuple[int, ...], steps: int) -> None:
-    print("\n## 1. Paraboloid gaps: solver vs closed form at t = T (relative errors, observed order)")
-    print(f"   T = 2/chi, {steps} time steps; p_max vs the closed form's p0(t_n) through the same trapezoidal K^-1")
-    print("   (spatial error alone); 'p8.13' = p_max vs eq. (8.13) by quadrature (space + time error)\n")
+    print("\n## 1. Paraboloid gaps: solver vs closed form, relative errors and observed orders")
+    print(f"   T = 2/chi, {steps} time steps, F = 1000 N (step) or 1000 t/T N (ramp).  a, b, delta0, p_max: RMS over")
+    print("   the time nodes in [T/4, T] of the relative error (the free boundary crossing grid nodes makes the")
+    print("   error at one instant oscillate); p_max against the closed form's p0(t_n) through the solver's own")
+    print("   trapezoidal K^-1 (spatial error alone).  At t = T: 'p8.13' = p_max vs eq. (8.13) by quadrature")
     print(
-        f"{'case':5} {'load':5} {'N':>4} {'err a':>10} {'ord':>4} {'err b':>10} {'ord':>4} {'err delta0':>11} "
-        f"{'ord':>4} {'err p_max':>10} {'ord':>4} {'err p8.13':>10} {'err field':>10} {'load err':>9} {'s/step':>7}"
+        "   (space + time error); 'field' = max |P - P_(8.12)| / max P over the nodes; 'load' = equilibrium residual.\n"
+    )
+    print(
+        f"{'case':5} {'load':5} {'N':>4} {'err a':>9} {'ord':>4} {'err b':>9} {'ord':>4} {'err delta0':>10} "
+        f"{'ord':>4} {'err p_max':>9} {'ord':>4} {'p8.13':>9} {'field':>9} {'ord':>4} {'load':>8} {'s/step':>7}"
     )
     for name, p in CASES.items():
         const = p.derived()
@@ -87,16 +94,22 @@ def paraboloid_table(grids: tuple[int, ...], steps: int) -> None:
             times = np.linspace(0.0, T, steps + 1)
             loads = np.full_like(times, F) if load == "step" else F * times / T
             KF = F * (1 + const.chi * times) if load == "step" else F * times / T + 0.5 * const.chi * F * times**2 / T
-            ref = contact_state(KF[-1], const)
-            Pc_disc = _discrete_centre(const, KF, T / steps)[-1]
+            ref = contact_state(KF, const)
+            Pc_disc = _discrete_centre(const, KF, times)
             Pc_cont = _centre_continuous(const, load, F, T)
             rows = []
             for n in grids:
                 grid = grid_for_parameters(const, KF[-1], n)
                 solver = ThinLayerSolver(paraboloid_gap(p), grid, const.m, const.chi)
+                errs: dict[str, list[float]] = {"a": [], "b": [], "d": [], "p": []}
                 t0 = time.perf_counter()
-                for t, Fn in zip(times, loads, strict=True):
+                for k, (t, Fn) in enumerate(zip(times, loads, strict=True)):
                     r = solver.step(float(t), float(Fn))
+                    if t >= 0.25 * T - 1e-9:
+                        errs["a"].append(r.geometry.a / ref.a[k] - 1)
+                        errs["b"].append(r.geometry.b / ref.b[k] - 1)
+                        errs["d"].append(r.delta0 / ref.delta0[k] - 1)
+                        errs["p"].append(r.p_max / Pc_disc[k] - 1)
                 elapsed = (time.perf_counter() - t0) / len(times)
                 field_err = math.nan
                 if _pf is not None:
@@ -105,29 +118,17 @@ def paraboloid_table(grids: tuple[int, ...], steps: int) -> None:
                     P_ref = _pf.pressure(const, lp, X1, X2, T)
                     field_err = float(np.max(np.abs(solver.P.reshape(grid.shape) - P_ref)) / np.max(P_ref))
                 rows.append(
-                    (
-                        n,
-                        r.geometry.a / ref.a - 1,
-                        r.geometry.b / ref.b - 1,
-                        r.delta0 / ref.delta0 - 1,
-                        r.p_max / Pc_disc - 1,
-                        r.p_max / Pc_cont - 1,
-                        field_err,
-                        r.load_error,
-                        elapsed,
-                    )
+                    (n, *(_rms(errs[k]) for k in "abdp"), r.p_max / Pc_cont - 1, field_err, r.load_error, elapsed)
                 )
-            oa, ob, od, op = (_order([row[k] for row in rows]) for k in (1, 2, 3, 4))
+            oa, ob, od, op, of = (_order([row[k] for row in rows]) for k in (1, 2, 3, 4, 6))
             for i, row in enumerate(rows):
                 n, ea, eb, ed, ep, ec, ef, le, el = row
                 print(
-                    f"{name:5} {load:5} {n:4d} {ea:10.2e} {oa[i]:>4} {eb:10.2e} {ob[i]:>4} {ed:11.2e} {od[i]:>4} "
-                    f"{ep:10.2e} {op[i]:>4} {ec:10.2e} {ef:10.2e} {le:9.1e} {el:7.3f}"
+                    f"{name:5} {load:5} {n:4d} {ea:9.2e} {oa[i]:>4} {eb:9.2e} {ob[i]:>4} {ed:10.2e} {od[i]:>4} "
+                    f"{ep:9.2e} {op[i]:>4} {ec:9.1e} {ef:9.2e} {of[i]:>4} {le:8.0e} {el:7.3f}"
                 )
     if _pf is None:
         print("   (pressure_field.py not available: field column is nan)")
-    else:
-        print("   'err field' = max |P_solver - P_eq.(8.12)| / max P over the grid nodes (pressure_field.py)")
 
 
 def misaligned_table(grids: tuple[int, ...]) -> None:
@@ -202,29 +203,33 @@ def bump_table(n: int) -> None:
 
 def drop_table(n: int) -> None:
     print("\n## 4. Load drop: s=1 case, 1000 N held to chi t = 1, then 300 N (drop over chi dt = 0.02), held")
-    print("   'cf' = the closed form continued with K F = F + chi int F (outside its validity)\n")
+    print("   'cf' = the closed form continued with K F = F + chi int F (outside its validity while K F is below")
+    print("   its earlier maximum, KF/max < 1); p_max cf through the same trapezoidal K^-1 as the solver;")
+    print("   'fresh' = |delta0 - delta0 of a history-free solve with F = K F| / delta0 on the same grid\n")
     p = CASES["s=1"]
     const = p.derived()
     chi = const.chi
     grid = grid_for_parameters(const, 2200.0, n)
     solver = ThinLayerSolver(paraboloid_gap(p), grid, const.m, chi)
-    times = np.concatenate([np.linspace(0.0, 1.0, 6), 1.0 + np.array([0.02, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0])]) / chi
+    times = np.concatenate([np.linspace(0.0, 1.0, 6), 1.0 + np.array([0.02, 0.1, 0.25, 0.5, 1.0, 2.0, 2.5, 4.0])]) / chi
     loads = np.where(times * chi <= 1.0 + 1e-12, 1000.0, 300.0)
+    F_int = np.concatenate([[0.0], np.cumsum(0.5 * (loads[1:] + loads[:-1]) * np.diff(times))])
+    KF = loads + chi * F_int
+    Pc_cf = _discrete_centre(const, KF, times)
     print(
-        f"{'chi t':>6} {'F':>6} {'a [mm]':>8} {'a cf':>8} {'area':>8} {'area cf':>8} {'delta0 um':>10} "
-        f"{'delta0 cf':>10} {'p_max MPa':>10} {'load err':>9} {'-min gap':>9}"
+        f"{'chi t':>6} {'F':>6} {'KF/max':>7} {'a [mm]':>8} {'a cf':>8} {'area':>8} {'area cf':>8} {'delta0 um':>10} "
+        f"{'delta0 cf':>10} {'fresh':>8} {'p_max MPa':>10} {'p_max cf':>9} {'load err':>9} {'-min gap':>9}"
     )
-    F_int, prev_t, prev_F = 0.0, 0.0, 1000.0
-    for t, F in zip(times, loads, strict=True):
-        F_int += 0.5 * (prev_F + F) * (t - prev_t)
-        prev_t, prev_F = t, F
+    for k, (t, F) in enumerate(zip(times, loads, strict=True)):
         r = solver.step(float(t), float(F))
-        cf = contact_state(F + chi * F_int, const)
+        cf = contact_state(KF[k], const)
+        fresh = ThinLayerSolver(paraboloid_gap(p), grid, const.m, chi).step(0.0, float(KF[k]))
         _, rl, _ = _lcp_residuals(solver, r.delta0)
         print(
-            f"{t * chi:6.2f} {F:6.0f} {r.geometry.a * 1e3:8.3f} {float(cf.a) * 1e3:8.3f} "
-            f"{r.geometry.area * 1e6:8.2f} {float(cf.contact_area) * 1e6:8.2f} {r.delta0 * 1e6:10.2f} "
-            f"{float(cf.delta0) * 1e6:10.2f} {r.p_max / 1e6:10.4f} {r.load_error:9.1e} {rl:9.1e}"
+            f"{t * chi:6.2f} {F:6.0f} {KF[k] / KF[: k + 1].max():7.3f} {r.geometry.a * 1e3:8.3f} "
+            f"{float(cf.a) * 1e3:8.3f} {r.geometry.area * 1e6:8.2f} {float(cf.contact_area) * 1e6:8.2f} "
+            f"{r.delta0 * 1e6:10.2f} {float(cf.delta0) * 1e6:10.2f} {abs(r.delta0 / fresh.delta0 - 1):8.1e} "
+            f"{r.p_max / 1e6:10.4f} {Pc_cf[k] / 1e6:9.4f} {r.load_error:9.1e} {rl:9.1e}"
         )
 
 

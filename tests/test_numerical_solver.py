@@ -191,7 +191,7 @@ def test_load_drop_shrinks_contact_and_keeps_equilibrium():
     F0 = 1000.0
     solver = _solver(p, F0 * 2.2, 80)
     t_hold = 1.0 / c.chi
-    times = np.concatenate([np.linspace(0.0, t_hold, 11), t_hold + np.linspace(0.02, 1.0, 6) / c.chi])
+    times = np.concatenate([np.linspace(0.0, t_hold, 11), t_hold + np.array([0.02, 0.2, 0.4, 0.7, 1.0, 3.0]) / c.chi])
     loads = np.where(times <= t_hold, F0, 0.3 * F0)
     results = []
     for t, F in zip(times, loads, strict=True):
@@ -205,6 +205,19 @@ def test_load_drop_shrinks_contact_and_keeps_equilibrium():
     assert after.geometry.a < 0.96 * _reference(p, KF_after)["a"]
     # under the held lower load the zone creeps back: it grows again
     assert results[-1].geometry.area > 1.05 * after.geometry.area
+    # once K F is back above its earlier maximum the problem for p = K P is again the loading one:
+    # delta0 equals a history-free solve with load K F on the same grid (to rounding)
+    F_int = np.concatenate([[0.0], np.cumsum(0.5 * (loads[1:] + loads[:-1]) * np.diff(times))])
+    KF = loads + c.chi * F_int
+    assert KF[-1] > KF[:-1].max() and KF[11] < 0.7 * KF[10]
+    fresh_solver = ThinLayerSolver(paraboloid_gap(p), solver.grid, c.m, c.chi)
+    fresh = fresh_solver.step(0.0, float(KF[-1]))
+    assert_allclose(results[-1].delta0, fresh.delta0, rtol=1e-11, err_msg="delta0 after K F regained its maximum")
+    p_fresh = fresh_solver.P.reshape(solver.grid.shape)  # at t = 0, p = P
+    assert_allclose(solver.p_field(), p_fresh, rtol=0, atol=1e-9 * p_fresh.max(), err_msg="p = K P field")
+    assert not np.allclose(solver.P.reshape(solver.grid.shape), p_fresh), "P itself keeps the history"
+    fresh_after = ThinLayerSolver(paraboloid_gap(p), solver.grid, c.m, c.chi).step(0.0, float(KF[11]))
+    assert abs(after.delta0 / fresh_after.delta0 - 1) > 1e-3, "just after the drop the history matters"
     # full unload: no contact, finite approach
     r = solver.step(times[-1] + 1.0, 0.0)
     assert r.geometry.area == 0.0 and r.p_max == 0.0 and math.isfinite(r.delta0)

@@ -67,14 +67,28 @@ Discretisation
 Unloading
 ---------
 The same discrete problem holds for any history.  When the load falls faster
-than ``dF/dt + chi F >= 0`` allows, the zone shrinks: points leave contact with
-``P = 0`` but keep their history ``q``; the layer there stays deformed
-(``w = -(chi/m) Lap int P``, permanent in this model) and the approach
-``delta0`` is set by equilibrium with that permanent set.  Continuing the
-closed form instead (``a^6 = K F / C``) keeps the zone as large as ``K F``
-says, i.e. it ignores that ``p`` is no longer a single
-``p0 (1 - rho^2)^2`` profile; the solver shows a smaller zone, a larger
-``delta0`` drop and the pressure concentrating towards the centre.
+than ``dF/dt + chi F >= 0`` allows (``K F`` decreases), the zone shrinks:
+points leave contact with ``P = 0`` but keep their history ``q``; the layer
+there stays deformed (``w = -(chi/m) Lap int P``, permanent in this model: the
+layer law (1.3) has no recovery term) and ``delta0`` is set by equilibrium with
+that permanent set.  What the model predicts (benchmarks/report_numerical.py,
+table 4: 1000 N held for 1/chi, then 300 N):
+
+* the zone shrinks at once and well below what the closed form continued with
+  ``a^6 = K F / C`` claims (a 7 % smaller, area 14 % smaller just after the
+  drop), ``delta0`` falls further than the continued closed form says, and the
+  peak pressure is lower;
+* under the held lower load the zone creeps back; once ``K F`` is again above
+  its earlier maximum, ``p = K P`` is again the solution of the loading obstacle
+  problem for the current ``K F`` (the history vanishes outside the current
+  zone, so the discrete problem for ``p`` is the same as in loading): ``a``,
+  ``b``, ``delta0`` return to the closed form exactly (to rounding, against a
+  history-free solve on the same grid).  So for these outputs the closed form's
+  validity is ``K F(t) = max_{tau <= t} K F(tau)``, weaker than a never-decreasing
+  ``K F``;
+* the pressure ``P = K^-1 p`` keeps a memory of the episode (it depends on the
+  whole history of ``p``), decaying like ``exp(-chi t)``: at chi t = 3.5 the
+  peak differs from the continued closed form by about 1 %.
 
 Contact-region outputs
 ----------------------
