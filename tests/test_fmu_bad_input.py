@@ -228,3 +228,17 @@ def test_refused_calls_do_not_crash_the_host(python_fmu):
         timeout=120,
     )
     assert result.returncode == 0 and "survived" in result.stdout, result.stderr[-3000:]
+
+
+def test_overflowing_load_refused_not_nan(instance):
+    """A finite load so large that int F overflows is refused; nothing turns NaN."""
+    instance.initialize({})
+    run_held(instance, [0.0], [1000.0], 10.0)
+    F_int = instance.get("F_int")
+    instance.set_load(1e300)
+    assert all(math.isfinite(v) for k, v in instance.outputs().items() if k != "valid")
+    with pytest.raises(FMICallException):
+        instance.do_step(10.0, 1e10)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and "F = 1e+300" in errors[0] and "overflows" in errors[0], errors
+    assert instance.get("F_int") == F_int

@@ -132,6 +132,8 @@ class CartilageContact(Fmi2Slave):
             return [float(getters[vr]()) for vr in vrs]
         except KeyError as exc:
             self._fail(f"fmi2GetReal: value reference {exc.args[0]} is not a Real of this FMU")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2GetReal failed: {exc!r}")
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         """As :meth:`Fmi2Slave.get_boolean`, through a table."""
@@ -140,6 +142,8 @@ class CartilageContact(Fmi2Slave):
             return [bool(getters[vr]()) for vr in vrs]
         except KeyError as exc:
             self._fail(f"fmi2GetBoolean: value reference {exc.args[0]} is not a Boolean of this FMU")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2GetBoolean failed: {exc!r}")
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """As :meth:`Fmi2Slave.set_real`; a value reference that is not a
@@ -250,11 +254,20 @@ class CartilageContact(Fmi2Slave):
             const = self._parameters().derived()
         except ParameterError as exc:
             self._fail(f"initialization refused: {exc}")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"initialization failed: {exc!r}")
         self._history = LoadHistory(const, HistoryState(time=self._start_time))
         self._provisional = None
         self._out = None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - no exception may reach pythonfmu's wrapper (see _fail)
+            self.log(f"fmi2DoStep at t = {current_time!r} s failed: {exc!r}; step refused", Fmi2Status.error)
+            return False
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
         history = self._history
         if history is None:
             self.log("fmi2DoStep before a successful initialization: step refused", Fmi2Status.error)
@@ -266,6 +279,26 @@ class CartilageContact(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size >= 0.0):
             self.log(f"communication step size {step_size!r} s is invalid: step refused", Fmi2Status.error)
             return False
+        state = history.state
+        leaves_validity = state.valid and not history.application_is_valid(F)
+        if leaves_validity:
+            detail = (
+                f"applying F = {F!r} N at t = {current_time!r} s decreases K F from {state.KF_applied!r} N "
+                f"to {history.KF_now(F)!r} N: the contact zone would shrink, outside the closed form's "
+                "validity (dF/dt + chi F >= 0)"
+            )
+            if self._par["stop_when_invalid"]:
+                self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
+                return False
+        new = history.step(F, step_size)
+        if not (math.isfinite(new.F_int) and math.isfinite(new.KF_end) and math.isfinite(new.p_centre)):
+            history.state = state
+            self.log(
+                f"load F = {F!r} N held for {step_size!r} s from t = {current_time!r} s overflows the load "
+                f"history (int F = {new.F_int!r} N.s): step refused",
+                Fmi2Status.error,
+            )
+            return False
         if F < 0.0:
             if not self._negative_warned:
                 self._negative_warned = True
@@ -276,21 +309,9 @@ class CartilageContact(Fmi2Slave):
                 )
         else:
             self._negative_warned = False
-        state = history.state
-        if state.valid and not history.application_is_valid(F):
-            KF_new = history.KF_now(F)
-            detail = (
-                f"applying F = {F!r} N at t = {current_time!r} s decreases K F from {state.KF_applied!r} N "
-                f"to {KF_new!r} N: the contact zone would shrink, outside the closed form's validity "
-                "(dF/dt + chi F >= 0)"
-            )
-            if self._par["stop_when_invalid"]:
-                self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
-                return False
-            if not self._invalid_warned:
-                self._invalid_warned = True
-                self.log(f"{detail}; valid = false from now on", Fmi2Status.warning)
-        history.step(F, step_size)
+        if leaves_validity and not self._invalid_warned:
+            self._invalid_warned = True
+            self.log(f"{detail}; valid = false from now on", Fmi2Status.warning)
         self._F_held = F
         self._out = None
         return True
@@ -314,18 +335,26 @@ class CartilageContact(Fmi2Slave):
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
             reason = state.get("error", "") if isinstance(state, dict) else ""
             self._fail(f"fmi2SetFMUstate: not a {STATE_FORMAT} FMU state {reason}".rstrip())
-        self._par = dict(state["parameters"])
-        self._F = state["F"]
-        self._F_held = state["F_held"]
-        self._start_time = state["start_time"]
-        self._negative_warned = state["negative_warned"]
-        self._invalid_warned = state["invalid_warned"]
+        try:  # build everything first: a bad state leaves the instance as it was
+            par = dict(state["parameters"])
+            if set(par) != set(self._par):
+                raise ValueError(f"parameter names {sorted(par)}")
+            values = {name: float(state[name]) for name in ("F", "F_held", "start_time")}
+            flags = {name: bool(state[name]) for name in ("negative_warned", "invalid_warned")}
+            history = None
+            if state["initialized"]:
+                fields = {k: float(state["history"][k]) for k in _HISTORY_FIELDS if k != "valid"}
+                fields["valid"] = bool(state["history"]["valid"])
+                const = ContactParameters.from_fmi({name: par[name] for name in _REAL_PARAMETERS}).derived()
+                history = LoadHistory(const, HistoryState(**fields))
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2SetFMUstate: invalid {STATE_FORMAT} FMU state: {exc!r}")
+        self._par = par
+        self._F, self._F_held, self._start_time = values["F"], values["F_held"], values["start_time"]
+        self._negative_warned, self._invalid_warned = flags["negative_warned"], flags["invalid_warned"]
+        self._history = history
         self._provisional = None
         self._out = None
-        if state["initialized"]:
-            self._history = LoadHistory(self._parameters().derived(), HistoryState(**state["history"]))
-        else:
-            self._history = None
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
