@@ -40,6 +40,7 @@ __all__ = [
     "LoadHistory",
     "ContactOutputs",
     "creep_kernel_G",
+    "linear_p0_increment",
     "VALIDITY_RTOL",
 ]
 
@@ -231,3 +232,236 @@ class LoadHistory:
     def reset(self, time: float = 0.0) -> None:
         """Back to the unloaded state at ``time`` [s]."""
         self.state = replace(HistoryState(), time=time)
+
+    def step_linear(self, F0: float, dFdt: float, h: float) -> HistoryState:
+        """Let the load vary linearly, ``F(tau) = F0 + dFdt tau`` [N] on
+        ``[t, t + h)``, h [s] > 0; return (and keep) the new state.
+
+        The exact counterpart of :meth:`step` for an FMI master that sets
+        first-order input derivatives (FMI 2.0 ``fmi2SetRealInputDerivatives``).
+        ``dFdt == 0`` is :meth:`step` itself.  Otherwise ``F_int`` gains
+        ``int F dtau`` (quadratic in tau), ``K F = F + chi F_int`` (eq. (8.6)) is
+        quadratic in tau, and the centre pressure obeys
+        ``dP_c/dt + chi P_c = dp0/dt`` (eq. (8.7) differentiated), so
+
+            P_c(t + h) = exp(-chi h) P_c(t+) + int_0^h exp(-chi (h - tau)) dp0/dtau dtau
+
+        with ``p0 = p0_coef (K F / C)^(2/3)`` (eqs. (2.7Phb), (3.11)), evaluated
+        to rounding by :func:`linear_p0_increment`.  Where ``F(tau) < 0`` the
+        load is taken as 0 (the step is split at the zero crossing).
+
+        Validity (DESIGN.md section 1): the application of ``F0`` is checked as
+        in :meth:`step`, and K F must not decrease within the step (by more
+        than :data:`VALIDITY_RTOL`).  The load is applied continuously, so the
+        next application is compared with K F at the end of this step
+        (``KF_applied = KF_end``).
+        """
+        if dFdt == 0.0:
+            return self.step(F0, h)
+        st = self.state
+        c = self.const
+        chi = c.chi
+        valid = self.application_is_valid(F0)
+        p = self.centre_pressure_now(F0)
+        F_int = st.F_int
+        t_cross = -F0 / dFdt
+        cuts = [0.0, t_cross, h] if 0.0 < t_cross < h else [0.0, h]
+        n_cuts = len(cuts) - 1
+        drop_ok = True
+        for j in range(n_cuts):
+            ta, tb = cuts[j], cuts[j + 1]
+            L = tb - ta
+            F_mid = F0 + dFdt * (0.5 * (ta + tb))
+            if F_mid > 0.0:
+                Fa = max(F0, 0.0) if j == 0 else 0.0
+                Fb = 0.0 if (j == 0 and n_cuts == 2) else F0 + dFdt * tb
+                Y0 = Fa + chi * F_int
+                c1 = dFdt + chi * Fa
+                c2 = 0.5 * chi * dFdt
+                F_int_new = F_int + L * (0.5 * (Fa + Fb))
+                p = math.exp(-chi * L) * p + linear_p0_increment(c, Y0, c1, c2, L)
+                if dFdt < 0.0:  # K F may pass a maximum within the segment
+                    KF_b = Fb + chi * F_int_new
+                    peak = KF_b
+                    if c1 <= 0.0:
+                        peak = Y0
+                    elif c2 < 0.0 and c1 / (-2.0 * c2) < L:
+                        tv = c1 / (-2.0 * c2)
+                        peak = Y0 + tv * (c1 + c2 * tv)
+                    if peak - KF_b > VALIDITY_RTOL * peak:
+                        drop_ok = False
+                F_int = F_int_new
+            else:
+                p = math.exp(-chi * L) * p
+        F_end = F0 + dFdt * h
+        KF_end = max(F_end, 0.0) + chi * F_int
+        self.state = HistoryState(
+            time=st.time + h,
+            F_int=F_int,
+            KF_end=KF_end,
+            p_centre=p,
+            KF_applied=KF_end,
+            valid=valid and drop_ok,
+        )
+        return self.state
+
+
+# --------------------------------------------------------------------------
+# Linearly varying load: the p0 increment over one segment (LoadHistory.step_linear)
+# --------------------------------------------------------------------------
+
+_LIN_MAX_DEPTH = 50
+_LIN_MAX_DEPTH_U = 40
+_LIN_MAX_DEPTH_U0 = 30
+
+
+class _LinearSegment:
+    """``K F(sigma) = Y0 + sigma (B + A sigma)`` [N] on ``sigma = tau/L`` in [0, 1],
+    with ``x = chi L`` and the roots of K F in the complex sigma plane.
+
+    Panels are laid out in ``rho = 1 - sigma`` (normalised time before the end
+    of the segment), so that ``exp(-x rho)`` keeps its relative accuracy where
+    it matters, at the end; the panel touching ``sigma = 0`` is evaluated in
+    sigma itself (:meth:`integrate_leftmost`)."""
+
+    __slots__ = ("Y0", "A", "B", "x", "C", "roots", "zero_root")
+
+    def __init__(self, Y0: float, A: float, B: float, x: float, C: float):
+        self.Y0, self.A, self.B, self.x, self.C = Y0, A, B, x, C
+        self.zero_root = Y0 == 0.0
+        self.roots: list[tuple[float, float]] = []  # (re, |im|) in sigma, one of each conjugate pair
+        scale = max(abs(A), abs(B), Y0)
+        if scale > 0.0:
+            a_, b_, c_ = A / scale, B / scale, Y0 / scale
+            if a_ == 0.0:
+                if b_ != 0.0:
+                    self.roots.append((-c_ / b_, 0.0))
+            else:
+                disc = b_ * b_ - 4.0 * a_ * c_
+                if disc >= 0.0:
+                    sq = math.sqrt(disc)
+                    qq = -0.5 * (b_ + (sq if b_ >= 0.0 else -sq))
+                    self.roots.append((qq / a_, 0.0))
+                    self.roots.append((c_ / qq if qq != 0.0 else 0.0, 0.0))
+                else:
+                    self.roots.append((-b_ / (2.0 * a_), math.sqrt(-disc) / (2.0 * abs(a_))))
+
+    def _removable(self, root: tuple[float, float]) -> bool:
+        return self.zero_root and root == (0.0, 0.0)
+
+    def integrand(self, sigma: float, rho: float) -> float:
+        """``exp(-x rho) d/dsigma (K F / C)^(2/3)`` [dimensionless], ``rho = 1 - sigma``."""
+        KF = self.Y0 + sigma * (self.B + self.A * sigma)
+        if not KF > 0.0:
+            return 0.0
+        return (
+            math.exp(-self.x * rho) * (2.0 / 3.0) * (self.B + 2.0 * self.A * sigma) / (self.C * math.cbrt(KF / self.C))
+        )
+
+    def roots_far(self, ra: float, rb: float) -> bool:
+        m, w = 1.0 - 0.5 * (ra + rb), 0.5 * (rb - ra)
+        return all(math.hypot(re - m, im) >= 2.0 * w for re, im in self.roots if not self._removable((re, im)))
+
+    def near_left(self, bs: float) -> bool:
+        return any(self._removable(r) or math.hypot(*r) < 0.5 * bs for r in self.roots)
+
+    def gauss16(self, ra: float, rb: float) -> float:
+        m, w = 0.5 * (ra + rb), 0.5 * (rb - ra)
+        total = 0.0
+        for t, wt in zip(_PANEL_T, _PANEL_W, strict=True):
+            rho = m + w * float(t)
+            total += self.integrand(1.0 - rho, rho) * float(wt)
+        return w * total
+
+    def integrate(self, ra: float, rb: float, depth: int = 0) -> float:
+        """Gauss-Legendre panels on ``rho`` in [ra, rb], bisected until every
+        root of K F is two half-widths from the panel centre; the panel at
+        ``sigma = 0`` with a root near it goes to :meth:`integrate_leftmost`."""
+        if rb == 1.0 and self.near_left(1.0 - ra):
+            return self.integrate_leftmost(1.0 - ra)
+        if depth >= _LIN_MAX_DEPTH or self.roots_far(ra, rb):
+            return self.gauss16(ra, rb)
+        mid = 0.5 * (ra + rb)
+        return self.integrate(ra, mid, depth + 1) + self.integrate(mid, rb, depth + 1)
+
+    def integrate_leftmost(self, bs: float) -> float:
+        """``int_0^bs d sigma`` with ``sigma = bs u^3``: K F^(-1/3) ~ sigma^(-1/3)
+        when K F starts at 0 becomes smooth in u; roots near 0 (K F starting
+        small) are resolved by bisection in u (geometric grading towards u = 0)."""
+        u_roots = []
+        for re, im in self.roots:
+            if self._removable((re, im)):
+                continue
+            r = math.cbrt(math.hypot(re, im) / bs)
+            phi = math.atan2(im, re)
+            for k in range(3):
+                ang = (phi + 2.0 * math.pi * k) / 3.0
+                u_roots.append((r * math.cos(ang), abs(r * math.sin(ang))))
+
+        def far(a: float, b: float) -> bool:
+            m, w = 0.5 * (a + b), 0.5 * (b - a)
+            return all(math.hypot(re - m, im) >= 2.0 * w for re, im in u_roots)
+
+        def rec(a: float, b: float, depth: int) -> float:
+            if (a == 0.0 and depth >= _LIN_MAX_DEPTH_U0) or depth >= _LIN_MAX_DEPTH_U or far(a, b):
+                m, w = 0.5 * (a + b), 0.5 * (b - a)
+                total = 0.0
+                for t, wt in zip(_PANEL_T, _PANEL_W, strict=True):
+                    u = m + w * float(t)
+                    sigma = bs * u * u * u
+                    total += (3.0 * bs * u * u * self.integrand(sigma, 1.0 - sigma)) * float(wt)
+                return w * total
+            mid = 0.5 * (a + b)
+            return rec(a, mid, depth + 1) + rec(mid, b, depth + 1)
+
+        return rec(0.0, 1.0, 0)
+
+
+def linear_p0_increment(const: DerivedConstants, Y0: float, c1: float, c2: float, L: float) -> float:
+    """``int_0^L exp(-chi (L - tau)) dp0/dtau dtau`` [Pa] for
+    ``K F(tau) = Y0 + c1 tau + c2 tau^2`` [N], positive on (0, L] (L [s]).
+
+    The increment of the centre pressure ``P_c = p0 - chi J`` (eq. (8.13)) over
+    one segment of a linearly varying load, beyond the decay ``exp(-chi L)`` of
+    its start value; ``p0 = p0_coef (K F / C)^(2/3)`` (eqs. (2.7Phb), (3.11)).
+
+    Notes
+    -----
+    ``chi = 0``: ``p0(K F(L)) - p0(Y0)`` exactly.  Otherwise, in
+    ``rho = 1 - tau/L`` with ``x = chi L``, the integrand
+    ``exp(-x rho) (2/3) (K F/C)^(-1/3) dKF/dsigma / C`` (all factors positive
+    while K F grows: no cancellation) is integrated by 16-node Gauss-Legendre
+    panels:
+
+    * the past older than ``V/chi`` is dropped, ``V = 40 + ln(1 + chi K F(L) /
+      min dKF/dtau)``, the minimum over the last ``1/chi``: the kept part is
+      at least ``e^-1 (2/3) K F(L)^(-1/3) min dKF/dtau / chi`` in units of
+      ``p0_coef C^(-2/3)``, the dropped one at most ``e^-V K F(L)^(2/3)``, so
+      its share is below ``2e-17``;
+    * panels are at most 4 wide in ``chi tau`` (as in :func:`creep_kernel_G`),
+      then bisected until each root of K F (a branch point of ``K F^(-1/3)``)
+      lies two half-widths or more from the panel centre, outside the
+      Bernstein ellipse of parameter 3.7 (error of order ``3.7^-32``);
+    * the panel at ``tau = 0`` with a root within half its width is mapped by
+      ``sigma = b u^3``: K F starting at 0 (a ramp from zero) gives
+      ``K F^(-1/3) ~ sigma^(-1/3)``, a smooth integrand in u; K F starting
+      small is resolved by bisection in u down to ``u = 2^-30`` (the panel left
+      there holds a share below ``1e-17``).
+    """
+    chi = const.chi
+    KF_end = Y0 + L * (c1 + c2 * L)
+    if chi == 0.0:
+        return _p0(KF_end, const) - _p0(Y0, const)
+    seg = _LinearSegment(Y0, c2 * L * L, c1 * L, chi * L, const.C)
+    kd_end = c1 + 2.0 * c2 * L
+    kd_lo = c1 + 2.0 * c2 * (L - 1.0 / chi if L - 1.0 / chi > 0.0 else 0.0)
+    kd_end = min(kd_end, kd_lo)
+    V = 40.0 + math.log1p(chi * KF_end / kd_end) if kd_end > 0.0 else 40.0 + math.log1p(seg.x)
+    rho_hi = V / seg.x if seg.x > V else 1.0
+    n_panels = max(1, math.ceil(rho_hi * seg.x / _PANEL_WIDTH))
+    total = 0.0
+    for k in range(n_panels):
+        ra = rho_hi * k / n_panels
+        rb = rho_hi if k == n_panels - 1 else rho_hi * (k + 1) / n_panels
+        total += seg.integrate(ra, rb)
+    return const.p0_coef * total

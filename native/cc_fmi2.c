@@ -1,0 +1,943 @@
+/*
+ * FMI 2.0 co-simulation interface of the native CartilageContact FMU
+ * (model identifier CartilageContactNative).
+ *
+ * Semantics (DESIGN.md section 3, as the pythonfmu FMU): direct feedthrough
+ * of F; fmi2DoStep holds F on [t, t + h) unless a first-order input
+ * derivative was set after F (fmi2SetRealInputDerivatives), in which case
+ * F(t + tau) = F + dF/dt tau is integrated exactly and F becomes F + dF/dt h.
+ *
+ * Argument and call-order checks in the spirit of modelica/Reference-FMUs:
+ * every function checks the instance pointer, the state machine, NULL arrays,
+ * value references, non-finite inputs and step sizes.  Errors and warnings
+ * always reach the logger callback (debug logging only adds information
+ * messages); they name the offending value.  Any fmi2Error puts the instance
+ * into the error state, from which fmi2SetFMUstate (rollback), fmi2Reset and
+ * fmi2FreeInstance recover.
+ *
+ * Headers fmi2Functions.h, fmi2FunctionTypes.h, fmi2TypesPlatform.h: the
+ * standard FMI 2.0 headers (shipped by fmpy under fmpy/c-code, taken from
+ * there at build time).  cc_interface.h is generated from
+ * cartilage_contact_fmu.interface.VARIABLES by the build.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#include "cc_interface.h"
+#include "cc_model.h"
+
+/* ------------------------------------------------------------------------ */
+/* Instance data                                                              */
+/* ------------------------------------------------------------------------ */
+
+enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP_COMPLETE = 1 << 2,
+    ST_TERMINATED = 1 << 3,
+    ST_ERROR = 1 << 4
+};
+
+#define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+#define MASK_SET_INPUT (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+#define MASK_SET_PARAMETER (ST_INSTANTIATED | ST_INIT)
+#define MASK_GET (ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+#define MASK_GET_OUTPUT_DERIVATIVES (ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+
+/* Everything an FMU state holds: the whole internal state. */
+typedef struct {
+    int machine;                 /* ST_* */
+    double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
+    int stop_when_invalid;
+    double start_time;
+    double F;    /* load set last [N] */
+    double dFdt; /* its first time derivative [N/s]; 0 unless set after F */
+    int initialized;
+    cc_constants c;
+    cc_history hist;
+    int negative_warned, invalid_warned;
+} cc_data;
+
+typedef struct {
+    cc_data d;
+    fmi2CallbackFunctions cb;
+    char *name;
+    int logging_on;
+    /* cache of the outputs for the current F (direct feedthrough) */
+    int out_fresh;
+    cc_outputs out;
+    int prov_fresh, prov_ok; /* provisional constants in initialization mode */
+    cc_constants prov;
+    char prov_msg[512];
+} cc_instance;
+
+/* Serialized FMU state: magic, format version, payload size, payload. */
+static const char cc_state_magic[8] = {'C', 'C', 'N', 'A', 'T', 'I', 'V', 'E'};
+#define CC_STATE_VERSION 1u
+#define CC_STATE_HEADER 16u
+
+/* ------------------------------------------------------------------------ */
+/* Logging                                                                    */
+/* ------------------------------------------------------------------------ */
+
+static const char *category_of(fmi2Status status) {
+    switch (status) {
+    case fmi2Warning: return "logStatusWarning";
+    case fmi2Discard: return "logStatusDiscard";
+    case fmi2Error: return "logStatusError";
+    case fmi2Fatal: return "logStatusFatal";
+    default: return "logAll";
+    }
+}
+
+/* Log through the host's callback.  Warnings and errors always; information
+ * (fmi2OK) only with debug logging on.  The message is formatted here and
+ * '%' doubled, since hosts treat the message as a printf format. */
+static void cc_log(cc_instance *inst, fmi2Status status, const char *fmt, ...) {
+    char msg[1024], esc[2048];
+    size_t i, k = 0;
+    va_list ap;
+    if (!inst || !inst->cb.logger) return;
+    if (status == fmi2OK && !inst->logging_on) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    for (i = 0; msg[i] && k < sizeof esc - 2; i++) {
+        if (msg[i] == '%') esc[k++] = '%';
+        esc[k++] = msg[i];
+    }
+    esc[k] = '\0';
+    inst->cb.logger(inst->cb.componentEnvironment, inst->name ? inst->name : "?", status, category_of(status), esc);
+}
+
+/* log an error and enter the error state */
+#define FAIL(inst, ...)                                                                                            \
+    do {                                                                                                           \
+        cc_log((inst), fmi2Error, __VA_ARGS__);                                                                    \
+        (inst)->d.machine = ST_ERROR;                                                                              \
+        return fmi2Error;                                                                                          \
+    } while (0)
+
+static const char *state_name(int machine) {
+    switch (machine) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INIT: return "initialization mode";
+    case ST_STEP_COMPLETE: return "step complete";
+    case ST_TERMINATED: return "terminated";
+    case ST_ERROR: return "error";
+    default: return "unknown";
+    }
+}
+
+#define CHECK_STATE(inst, mask, fname)                                                                             \
+    do {                                                                                                           \
+        if (!(inst)) return fmi2Error;                                                                             \
+        if (!((inst)->d.machine & (mask)))                                                                         \
+            FAIL((inst), "%s: illegal call sequence: not allowed in the %s state", (fname),                        \
+                 state_name((inst)->d.machine));                                                                   \
+    } while (0)
+
+#define CHECK_ARRAY(inst, n, ptr, fname, what)                                                                     \
+    do {                                                                                                           \
+        if ((n) > 0 && (ptr) == NULL) FAIL((inst), "%s: argument %s is NULL", (fname), (what));                    \
+    } while (0)
+
+static void repr(double v, char *buf) { cc_repr_double(v, buf, 40); }
+
+/* ------------------------------------------------------------------------ */
+/* Helpers                                                                    */
+/* ------------------------------------------------------------------------ */
+
+static void *cc_alloc(cc_instance *inst, size_t n) {
+    if (inst && inst->cb.allocateMemory) return inst->cb.allocateMemory(1, n);
+    return calloc(1, n);
+}
+
+static void cc_free(cc_instance *inst, void *p) {
+    if (!p) return;
+    if (inst && inst->cb.freeMemory) inst->cb.freeMemory(p);
+    else free(p);
+}
+
+static void set_start_values(cc_data *d) {
+    memset(d, 0, sizeof *d);
+    d->machine = ST_INSTANTIATED;
+    d->par[CC_BODY1_R1] = CC_START_BODY1_R1;
+    d->par[CC_BODY1_R2] = CC_START_BODY1_R2;
+    d->par[CC_BODY2_R1] = CC_START_BODY2_R1;
+    d->par[CC_BODY2_R2] = CC_START_BODY2_R2;
+    d->par[CC_BODY1_H] = CC_START_BODY1_H;
+    d->par[CC_BODY2_H] = CC_START_BODY2_H;
+    d->par[CC_BODY1_MU_S] = CC_START_BODY1_MU_S;
+    d->par[CC_BODY2_MU_S] = CC_START_BODY2_MU_S;
+    d->par[CC_BODY1_K] = CC_START_BODY1_K;
+    d->par[CC_BODY2_K] = CC_START_BODY2_K;
+    d->par[CC_PSI] = CC_START_PSI;
+    d->stop_when_invalid = CC_START_STOP_WHEN_INVALID;
+    d->F = CC_START_F;
+    d->dFdt = 0.0;
+    d->hist.valid = 1;
+}
+
+/* value reference -> index in cc_data.par, or -1 */
+static int parameter_index(fmi2ValueReference vr) {
+    switch (vr) {
+    case CC_VR_BODY1_R1: return CC_BODY1_R1;
+    case CC_VR_BODY1_R2: return CC_BODY1_R2;
+    case CC_VR_BODY2_R1: return CC_BODY2_R1;
+    case CC_VR_BODY2_R2: return CC_BODY2_R2;
+    case CC_VR_BODY1_H: return CC_BODY1_H;
+    case CC_VR_BODY2_H: return CC_BODY2_H;
+    case CC_VR_BODY1_MU_S: return CC_BODY1_MU_S;
+    case CC_VR_BODY2_MU_S: return CC_BODY2_MU_S;
+    case CC_VR_BODY1_K: return CC_BODY1_K;
+    case CC_VR_BODY2_K: return CC_BODY2_K;
+    case CC_VR_PSI: return CC_PSI;
+    default: return -1;
+    }
+}
+
+static const char *variable_name(fmi2ValueReference vr) {
+    return vr < CC_N_VARIABLES ? cc_variable_names[vr] : "(unknown)";
+}
+
+/* Constants to evaluate with: final after initialization, provisional before. */
+static const cc_constants *constants(cc_instance *inst, const char *fname, fmi2Status *status) {
+    if (inst->d.initialized) return &inst->d.c;
+    if (!inst->prov_fresh) {
+        inst->prov_ok = cc_derive(inst->d.par, &inst->prov, inst->prov_msg, sizeof inst->prov_msg) == 0;
+        inst->prov_fresh = 1;
+    }
+    if (!inst->prov_ok) {
+        cc_log(inst, fmi2Error, "%s: outputs cannot be evaluated: %s", fname, inst->prov_msg);
+        inst->d.machine = ST_ERROR;
+        *status = fmi2Error;
+        return NULL;
+    }
+    return &inst->prov;
+}
+
+static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
+
+static const cc_outputs *outputs(cc_instance *inst, const cc_constants *c) {
+    if (!inst->out_fresh) {
+        cc_history h0;
+        const cc_history *h = &inst->d.hist;
+        if (!inst->d.initialized) { /* before initialization: the unloaded history */
+            memset(&h0, 0, sizeof h0);
+            h0.valid = 1;
+            h = &h0;
+        }
+        cc_outputs_now(c, h, inst->d.F, &inst->out);
+        inst->out_fresh = inst->d.initialized; /* provisional values are not cached */
+    }
+    return &inst->out;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Common functions                                                           */
+/* ------------------------------------------------------------------------ */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    CHECK_STATE(inst, ST_ANY, "fmi2SetDebugLogging");
+    CHECK_ARRAY(inst, nCategories, categories, "fmi2SetDebugLogging", "categories[]");
+    for (i = 0; i < nCategories; i++) {
+        const char *cat = categories[i];
+        if (!cat) FAIL(inst, "fmi2SetDebugLogging: categories[%u] is NULL", (unsigned)i);
+        if (strcmp(cat, "logStatusWarning") && strcmp(cat, "logStatusDiscard") && strcmp(cat, "logStatusError") &&
+            strcmp(cat, "logStatusFatal") && strcmp(cat, "logAll"))
+            FAIL(inst, "fmi2SetDebugLogging: unknown log category \"%s\"", cat);
+    }
+    /* warnings and errors are always logged; the switch governs information messages */
+    inst->logging_on = loggingOn != fmi2False;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    cc_instance *inst;
+    fmi2CallbackFunctions cb;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (!functions || !functions->logger) return NULL; /* nowhere to report */
+    cb = *functions;
+    if (!instanceName || !*instanceName) {
+        cb.logger(cb.componentEnvironment, "?", fmi2Error, "logStatusError",
+                  "fmi2Instantiate: instanceName is NULL or empty");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation) {
+        cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                  "fmi2Instantiate: " CC_MODEL_IDENTIFIER " supports co-simulation only (fmuType = fmi2CoSimulation)");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, CC_GUID) != 0) {
+        cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                  "fmi2Instantiate: fmuGUID does not match the GUID " CC_GUID " of this binary");
+        return NULL;
+    }
+    inst = (cc_instance *)(cb.allocateMemory ? cb.allocateMemory(1, sizeof *inst) : calloc(1, sizeof *inst));
+    if (!inst) {
+        cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                  "fmi2Instantiate: out of memory");
+        return NULL;
+    }
+    memset(inst, 0, sizeof *inst);
+    inst->cb = cb;
+    inst->name = (char *)cc_alloc(inst, strlen(instanceName) + 1);
+    if (!inst->name) {
+        cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
+                  "fmi2Instantiate: out of memory");
+        cc_free(inst, inst);
+        return NULL;
+    }
+    strcpy(inst->name, instanceName);
+    inst->logging_on = loggingOn != fmi2False;
+    set_start_values(&inst->d);
+    cc_log(inst, fmi2OK, "fmi2Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created", instanceName);
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    if (!inst) return;
+    cc_free(inst, inst->name);
+    inst->name = NULL;
+    cc_free(inst, inst);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    cc_instance *inst = (cc_instance *)c;
+    char r[40], r2[40];
+    (void)toleranceDefined;
+    (void)tolerance;
+    CHECK_STATE(inst, ST_INSTANTIATED, "fmi2SetupExperiment");
+    if (!isfinite(startTime)) {
+        repr(startTime, r);
+        FAIL(inst, "fmi2SetupExperiment: startTime = %s s is not finite", r);
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        repr(startTime, r);
+        repr(stopTime, r2);
+        FAIL(inst, "fmi2SetupExperiment: stopTime = %s s is before startTime = %s s", r2, r);
+    }
+    inst->d.start_time = startTime;
+    inst->d.hist.time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_INSTANTIATED, "fmi2EnterInitializationMode");
+    inst->d.machine = ST_INIT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    char msg[512];
+    cc_data *d;
+    CHECK_STATE(inst, ST_INIT, "fmi2ExitInitializationMode");
+    d = &inst->d;
+    if (cc_derive(d->par, &d->c, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
+    memset(&d->hist, 0, sizeof d->hist);
+    d->hist.time = d->start_time;
+    d->hist.valid = 1;
+    d->initialized = 1;
+    d->negative_warned = d->invalid_warned = 0;
+    d->machine = ST_STEP_COMPLETE;
+    mark_dirty(inst);
+    {
+        char r[5][40];
+        repr(d->c.s, r[0]);
+        repr(d->c.m, r[1]);
+        repr(d->c.chi, r[2]);
+        repr(d->c.C, r[3]);
+        repr(d->c.theta, r[4]);
+        cc_log(inst, fmi2OK, "initialized: s = %s, m = %s Pa/m3, chi = %s 1/s, C = %s N/m6, theta = %s rad", r[0],
+               r[1], r[2], r[3], r[4]);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2Terminate");
+    inst->d.machine = ST_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2Reset");
+    set_start_values(&inst->d);
+    inst->prov_fresh = 0;
+    mark_dirty(inst);
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Getters and setters                                                        */
+/* ------------------------------------------------------------------------ */
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    fmi2Status status = fmi2OK;
+    const cc_constants *k = NULL;
+    const cc_outputs *o = NULL;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi2GetReal");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2GetReal", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2GetReal", "value[]");
+    for (i = 0; i < nvr; i++) {
+        const int p = parameter_index(vr[i]);
+        if (p >= 0) {
+            value[i] = inst->d.par[p];
+            continue;
+        }
+        switch (vr[i]) {
+        case CC_VR_F: value[i] = inst->d.F; continue;
+        case CC_VR_F_INT: value[i] = inst->d.initialized ? inst->d.hist.F_int : 0.0; continue;
+        case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
+        case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
+            break;
+        default:
+            FAIL(inst, "fmi2GetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+        if (!k && !(k = constants(inst, "fmi2GetReal", &status))) return status;
+        switch (vr[i]) {
+        case CC_VR_R1: value[i] = k->R1; continue;
+        case CC_VR_R2: value[i] = k->R2; continue;
+        case CC_VR_S: value[i] = k->s; continue;
+        case CC_VR_CHI: value[i] = k->chi; continue;
+        case CC_VR_M: value[i] = k->m; continue;
+        case CC_VR_THETA: value[i] = k->theta; continue;
+        default: break;
+        }
+        if (!o) o = outputs(inst, k);
+        switch (vr[i]) {
+        case CC_VR_DELTA0: value[i] = o->delta0; break;
+        case CC_VR_A: value[i] = o->a; break;
+        case CC_VR_B: value[i] = o->b; break;
+        case CC_VR_P_MAX: value[i] = o->p_max; break;
+        default: value[i] = o->contact_area; break;
+        }
+        if (!isfinite(value[i])) {
+            char r[40];
+            repr(inst->d.F, r);
+            FAIL(inst, "fmi2GetReal: %s is not finite with F = %s N (load out of floating-point range)",
+                 variable_name(vr[i]), r);
+        }
+    }
+    return status;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, MASK_GET, "fmi2GetInteger");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2GetInteger", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2GetInteger", "value[]");
+    if (nvr > 0)
+        FAIL(inst, "fmi2GetInteger: value reference %u is not an Integer variable (" CC_MODEL_IDENTIFIER
+                   " has none)", (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    fmi2Status status = fmi2OK;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi2GetBoolean");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2GetBoolean", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2GetBoolean", "value[]");
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
+            value[i] = inst->d.stop_when_invalid ? fmi2True : fmi2False;
+        } else if (vr[i] == CC_VR_VALID) {
+            const cc_constants *k = constants(inst, "fmi2GetBoolean", &status);
+            if (!k) return status;
+            value[i] = outputs(inst, k)->valid ? fmi2True : fmi2False;
+        } else {
+            FAIL(inst, "fmi2GetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return status;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, MASK_GET, "fmi2GetString");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2GetString", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2GetString", "value[]");
+    if (nvr > 0)
+        FAIL(inst, "fmi2GetString: value reference %u is not a String variable (" CC_MODEL_IDENTIFIER
+                   " has none)", (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    char r[40];
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetReal");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2SetReal", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2SetReal", "value[]");
+    for (i = 0; i < nvr; i++) {
+        const int p = parameter_index(vr[i]);
+        if (vr[i] == CC_VR_F) {
+            if (!isfinite(value[i])) {
+                repr(value[i], r);
+                FAIL(inst, "load F = %s N is not finite: value refused (the load must be a finite number)", r);
+            }
+            inst->d.F = value[i];
+            inst->d.dFdt = 0.0; /* a new value holds unless a derivative is set after it */
+            mark_dirty(inst);
+        } else if (p >= 0) {
+            if (!(inst->d.machine & MASK_SET_PARAMETER))
+                FAIL(inst, "fmi2SetReal: %s is a fixed parameter: it cannot be set in the %s state",
+                     cc_parameter_names[p], state_name(inst->d.machine));
+            inst->d.par[p] = value[i]; /* checked at fmi2ExitInitializationMode */
+            inst->prov_fresh = 0;
+            mark_dirty(inst);
+        } else if (vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') {
+            FAIL(inst, "fmi2SetReal: %s (value reference %u) is not an input or a parameter: it cannot be set",
+                 variable_name(vr[i]), (unsigned)vr[i]);
+        } else {
+            FAIL(inst, "fmi2SetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetInteger");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2SetInteger", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2SetInteger", "value[]");
+    if (nvr > 0)
+        FAIL(inst, "fmi2SetInteger: value reference %u is not an Integer variable (" CC_MODEL_IDENTIFIER
+                   " has none)", (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetBoolean");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2SetBoolean", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2SetBoolean", "value[]");
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
+            if (!(inst->d.machine & MASK_SET_PARAMETER))
+                FAIL(inst, "fmi2SetBoolean: stop_when_invalid is a fixed parameter: it cannot be set in the %s state",
+                     state_name(inst->d.machine));
+            inst->d.stop_when_invalid = value[i] != fmi2False;
+        } else if (vr[i] == CC_VR_VALID) {
+            FAIL(inst, "fmi2SetBoolean: valid (value reference %u) is an output: it cannot be set", (unsigned)vr[i]);
+        } else {
+            FAIL(inst, "fmi2SetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetString");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2SetString", "vr[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2SetString", "value[]");
+    if (nvr > 0)
+        FAIL(inst, "fmi2SetString: value reference %u is not a String variable (" CC_MODEL_IDENTIFIER
+                   " has none)", (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* FMU state                                                                  */
+/* ------------------------------------------------------------------------ */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    cc_instance *inst = (cc_instance *)c;
+    cc_data *copy;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetFMUstate");
+    if (!FMUstate) FAIL(inst, "fmi2GetFMUstate: argument FMUstate is NULL");
+    copy = (cc_data *)*FMUstate;
+    if (!copy) {
+        copy = (cc_data *)cc_alloc(inst, sizeof *copy);
+        if (!copy) FAIL(inst, "fmi2GetFMUstate: out of memory");
+    }
+    *copy = inst->d;
+    *FMUstate = copy;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2SetFMUstate");
+    if (!FMUstate) FAIL(inst, "fmi2SetFMUstate: argument FMUstate is NULL");
+    inst->d = *(const cc_data *)FMUstate;
+    inst->prov_fresh = 0;
+    mark_dirty(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2FreeFMUstate");
+    if (!FMUstate) FAIL(inst, "fmi2FreeFMUstate: argument FMUstate is NULL");
+    cc_free(inst, *FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2SerializedFMUstateSize");
+    if (!FMUstate) FAIL(inst, "fmi2SerializedFMUstateSize: argument FMUstate is NULL");
+    if (!size) FAIL(inst, "fmi2SerializedFMUstateSize: argument size is NULL");
+    *size = CC_STATE_HEADER + sizeof(cc_data);
+    return fmi2OK;
+}
+
+static void put_u32(fmi2Byte *p, unsigned long v) {
+    int i;
+    for (i = 0; i < 4; i++) p[i] = (fmi2Byte)((v >> (8 * i)) & 0xffu);
+}
+
+static unsigned long get_u32(const fmi2Byte *p) {
+    unsigned long v = 0;
+    int i;
+    for (i = 0; i < 4; i++) v |= (unsigned long)(unsigned char)p[i] << (8 * i);
+    return v;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2SerializeFMUstate");
+    if (!FMUstate) FAIL(inst, "fmi2SerializeFMUstate: argument FMUstate is NULL");
+    if (!serializedState) FAIL(inst, "fmi2SerializeFMUstate: argument serializedState is NULL");
+    if (size != CC_STATE_HEADER + sizeof(cc_data))
+        FAIL(inst, "fmi2SerializeFMUstate: size = %lu, expected %lu (fmi2SerializedFMUstateSize)",
+             (unsigned long)size, (unsigned long)(CC_STATE_HEADER + sizeof(cc_data)));
+    memcpy(serializedState, cc_state_magic, 8);
+    put_u32(serializedState + 8, CC_STATE_VERSION);
+    put_u32(serializedState + 12, (unsigned long)sizeof(cc_data));
+    memcpy(serializedState + CC_STATE_HEADER, FMUstate, sizeof(cc_data));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    cc_instance *inst = (cc_instance *)c;
+    cc_data tmp, *dest;
+    CHECK_STATE(inst, ST_ANY, "fmi2DeSerializeFMUstate");
+    if (!serializedState) FAIL(inst, "fmi2DeSerializeFMUstate: argument serializedState is NULL");
+    if (!FMUstate) FAIL(inst, "fmi2DeSerializeFMUstate: argument FMUstate is NULL");
+    if (size != CC_STATE_HEADER + sizeof(cc_data) || memcmp(serializedState, cc_state_magic, 8) != 0 ||
+        get_u32((const fmi2Byte *)serializedState + 8) != CC_STATE_VERSION ||
+        get_u32((const fmi2Byte *)serializedState + 12) != sizeof(cc_data))
+        FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
+                   "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
+    memcpy(&tmp, serializedState + CC_STATE_HEADER, sizeof tmp);
+    if (!(tmp.machine == ST_INSTANTIATED || tmp.machine == ST_INIT || tmp.machine == ST_STEP_COMPLETE ||
+          tmp.machine == ST_TERMINATED || tmp.machine == ST_ERROR))
+        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (machine state %d)", tmp.machine);
+    dest = (cc_data *)*FMUstate;
+    if (!dest) {
+        dest = (cc_data *)cc_alloc(inst, sizeof *dest);
+        if (!dest) FAIL(inst, "fmi2DeSerializeFMUstate: out of memory");
+    }
+    *dest = tmp;
+    *FMUstate = dest;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    cc_instance *inst = (cc_instance *)c;
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetDirectionalDerivative");
+    FAIL(inst, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative = false)");
+}
+
+/* ------------------------------------------------------------------------ */
+/* Co-simulation                                                              */
+/* ------------------------------------------------------------------------ */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    char r[40];
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetRealInputDerivatives");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2SetRealInputDerivatives", "vr[]");
+    CHECK_ARRAY(inst, nvr, order, "fmi2SetRealInputDerivatives", "order[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2SetRealInputDerivatives", "value[]");
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != CC_VR_F)
+            FAIL(inst, "fmi2SetRealInputDerivatives: value reference %u (%s) is not a Real input", (unsigned)vr[i],
+                 variable_name(vr[i]));
+        if (order[i] != 1)
+            FAIL(inst, "fmi2SetRealInputDerivatives: order = %d for F: only first-order derivatives are supported "
+                       "(maxOutputDerivativeOrder = 1, linear interpolation of the input)", (int)order[i]);
+        if (!isfinite(value[i])) {
+            repr(value[i], r);
+            FAIL(inst, "input derivative dF/dt = %s N/s is not finite: value refused", r);
+        }
+        inst->d.dFdt = value[i];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    cc_instance *inst = (cc_instance *)c;
+    cc_outputs dout;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET_OUTPUT_DERIVATIVES, "fmi2GetRealOutputDerivatives");
+    CHECK_ARRAY(inst, nvr, vr, "fmi2GetRealOutputDerivatives", "vr[]");
+    CHECK_ARRAY(inst, nvr, order, "fmi2GetRealOutputDerivatives", "order[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi2GetRealOutputDerivatives", "value[]");
+    if (nvr == 0) return fmi2OK;
+    cc_output_derivatives(&inst->d.c, &inst->d.hist, inst->d.F, inst->d.dFdt, &dout);
+    for (i = 0; i < nvr; i++) {
+        if (order[i] != 1)
+            FAIL(inst, "fmi2GetRealOutputDerivatives: order = %d for %s: only first-order derivatives are provided",
+                 (int)order[i], variable_name(vr[i]));
+        switch (vr[i]) {
+        case CC_VR_DELTA0: value[i] = dout.delta0; break;
+        case CC_VR_A: value[i] = dout.a; break;
+        case CC_VR_B: value[i] = dout.b; break;
+        case CC_VR_P_MAX: value[i] = dout.p_max; break;
+        case CC_VR_CONTACT_AREA: value[i] = dout.contact_area; break;
+        case CC_VR_THETA: value[i] = 0.0; break;
+        default:
+            FAIL(inst, "fmi2GetRealOutputDerivatives: value reference %u (%s) is not a Real output", (unsigned)vr[i],
+                 variable_name(vr[i]));
+        }
+        if (!isfinite(value[i]))
+            FAIL(inst, "fmi2GetRealOutputDerivatives: d%s/dt is not finite (load out of floating-point range)",
+                 variable_name(vr[i]));
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    cc_instance *inst = (cc_instance *)c;
+    cc_data *d;
+    cc_history next;
+    fmi2Status status = fmi2OK;
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    char rt[40], rh[40], rF[40];
+    int n_tension;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2DoStep");
+    d = &inst->d;
+    repr(t, rt);
+    repr(h, rh);
+    repr(d->F, rF);
+    if (!isfinite(t)) FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s is not finite: step refused", rt);
+    if (!(isfinite(h) && h > 0.0))
+        FAIL(inst, "fmi2DoStep: communication step size %s s is invalid (must be finite and > 0): step refused", rh);
+    if (fabs(t - d->hist.time) > 1e-9 * (1.0 + fabs(d->hist.time))) {
+        char re[40];
+        repr(d->hist.time, re);
+        FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s, expected %s s (the end of the last step): "
+                   "step refused", rt, re);
+    }
+    /* tension */
+    if (d->F < 0.0) {
+        if (!d->negative_warned) {
+            d->negative_warned = 1;
+            cc_log(inst, fmi2Warning,
+                   "load F = %s N < 0 at t = %s s: tension carries no contact; contact outputs are zero and the "
+                   "load history takes F as 0", rF, rt);
+            status = fmi2Warning;
+        }
+    } else {
+        d->negative_warned = 0;
+    }
+    /* validity at the application of F (DESIGN.md section 1) */
+    cc_outputs_now(&d->c, &d->hist, d->F, &inst->out);
+    inst->out_fresh = 1;
+    if (d->hist.valid && !inst->out.valid) {
+        char r1[40], r2[40];
+        repr(d->hist.KF_applied, r1);
+        repr(inst->out.KF, r2);
+        if (d->stop_when_invalid) {
+            FAIL(inst, "applying F = %s N at t = %s s decreases K F from %s N to %s N: the contact zone would "
+                       "shrink, outside the closed form's validity (dF/dt + chi F >= 0); stop_when_invalid = true: "
+                       "step refused", rF, rt, r1, r2);
+        }
+        if (!d->invalid_warned) {
+            d->invalid_warned = 1;
+            cc_log(inst, fmi2Warning,
+                   "applying F = %s N at t = %s s decreases K F from %s N to %s N: the contact zone would shrink, "
+                   "outside the closed form's validity (dF/dt + chi F >= 0); valid = false from now on",
+                   rF, rt, r1, r2);
+            status = fmi2Warning;
+        }
+    }
+    next = d->hist;
+    next.time = t;
+    if (d->dFdt == 0.0) {
+        cc_step_held(&d->c, &next, d->F, h);
+        n_tension = 0;
+    } else {
+        const int was_valid = inst->out.valid; /* the application of F kept the history valid */
+        n_tension = cc_step_linear(&d->c, &next, d->F, d->dFdt, h);
+        if (was_valid && !next.valid) {
+            char rd[40];
+            repr(d->dFdt, rd);
+            if (d->stop_when_invalid)
+                FAIL(inst, "the load F = %s N + %s N/s (t - %s s) decreases K F within the step of %s s: the "
+                           "contact zone would shrink, outside the closed form's validity (dF/dt + chi F >= 0); "
+                           "stop_when_invalid = true: step refused", rF, rd, rt, rh);
+            if (!d->invalid_warned) {
+                d->invalid_warned = 1;
+                cc_log(inst, fmi2Warning,
+                       "the load F = %s N + %s N/s (t - %s s) decreases K F within the step of %s s: the contact "
+                       "zone would shrink, outside the closed form's validity (dF/dt + chi F >= 0); valid = false "
+                       "from now on", rF, rd, rt, rh);
+                status = fmi2Warning;
+            }
+        }
+        if (n_tension > 0 && d->F >= 0.0 && !d->negative_warned) {
+            char rd[40];
+            repr(d->dFdt, rd);
+            d->negative_warned = 1;
+            cc_log(inst, fmi2Warning,
+                   "the load F = %s N + %s N/s (t - %s s) falls below 0 within the step of %s s: tension carries "
+                   "no contact; the load history takes F as 0 there", rF, rd, rt, rh);
+            status = fmi2Warning;
+        }
+    }
+    if (!(isfinite(next.F_int) && isfinite(next.KF_end) && isfinite(next.p_centre))) {
+        char rk[40];
+        repr(next.KF_end, rk);
+        FAIL(inst, "fmi2DoStep: load F = %s N over %s s leaves the floating-point range (K F = %s N): step refused",
+             rF, rh, rk);
+    }
+    if (d->dFdt != 0.0) d->F = d->F + d->dFdt * h; /* the extrapolated input at t + h */
+    next.time = t + h;
+    d->hist = next;
+    mark_dirty(inst);
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2CancelStep");
+    FAIL(inst, "fmi2CancelStep: fmi2DoStep is synchronous: there is no step in progress to cancel");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    cc_instance *inst = (cc_instance *)c;
+    (void)s;
+    (void)value;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetStatus");
+    cc_log(inst, fmi2Discard, "fmi2GetStatus: no asynchronous step: nothing to report");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetRealStatus");
+    if (!value) FAIL(inst, "fmi2GetRealStatus: argument value is NULL");
+    if (s == fmi2LastSuccessfulTime) {
+        *value = inst->d.hist.time;
+        return fmi2OK;
+    }
+    cc_log(inst, fmi2Discard, "fmi2GetRealStatus: status kind %d is not available", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    cc_instance *inst = (cc_instance *)c;
+    (void)value;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetIntegerStatus");
+    cc_log(inst, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not available", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetBooleanStatus");
+    if (!value) FAIL(inst, "fmi2GetBooleanStatus: argument value is NULL");
+    if (s == fmi2Terminated) {
+        *value = fmi2False;
+        return fmi2OK;
+    }
+    cc_log(inst, fmi2Discard, "fmi2GetBooleanStatus: status kind %d is not available", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    cc_instance *inst = (cc_instance *)c;
+    (void)value;
+    CHECK_STATE(inst, ST_ANY, "fmi2GetStringStatus");
+    cc_log(inst, fmi2Discard, "fmi2GetStringStatus: status kind %d is not available", (int)s);
+    return fmi2Discard;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Model exchange: not supported (exported so that every FMI 2.0 symbol      */
+/* resolves; each call is an error)                                           */
+/* ------------------------------------------------------------------------ */
+
+#define NOT_ME(fname)                                                                                              \
+    do {                                                                                                           \
+        cc_instance *inst = (cc_instance *)c;                                                                      \
+        if (!inst) return fmi2Error;                                                                               \
+        FAIL(inst, fname ": model exchange is not supported by " CC_MODEL_IDENTIFIER " (co-simulation only)");     \
+    } while (0)
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { NOT_ME("fmi2EnterEventMode"); }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) { (void)e; NOT_ME("fmi2NewDiscreteStates"); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { NOT_ME("fmi2EnterContinuousTimeMode"); }
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean nse, fmi2Boolean *em, fmi2Boolean *ts) {
+    (void)nse; (void)em; (void)ts;
+    NOT_ME("fmi2CompletedIntegratorStep");
+}
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { (void)time; NOT_ME("fmi2SetTime"); }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    (void)x; (void)nx;
+    NOT_ME("fmi2SetContinuousStates");
+}
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    (void)derivatives; (void)nx;
+    NOT_ME("fmi2GetDerivatives");
+}
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    (void)eventIndicators; (void)ni;
+    NOT_ME("fmi2GetEventIndicators");
+}
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)x; (void)nx;
+    NOT_ME("fmi2GetContinuousStates");
+}
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    (void)x_nominal; (void)nx;
+    NOT_ME("fmi2GetNominalsOfContinuousStates");
+}
