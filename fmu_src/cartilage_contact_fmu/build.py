@@ -142,6 +142,9 @@ def build_all(outdir: str | Path) -> dict[str, Path]:
     Returns
     -------
     dict[str, Path]
-        Kind -> FMU path; ``{"python": .../CartilageContact.fmu}``.
+        Kind -> FMU path; ``{"python": .../CartilageContact.fmu,
+        "native": .../CartilageContactNative.fmu}``.
     """
-    return {"python": build_python_fmu(outdir)}
+    from .native_build import build_native_fmu  # noqa: PLC0415 - keeps this module free of the C toolchain
+
+    return {"python": build_python_fmu(outdir), "native": build_native_fmu(outdir)}
