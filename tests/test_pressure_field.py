@@ -421,3 +421,24 @@ def test_fmu_p_max_equals_field(python_fmu):
     mx = field.maximum(t_end)
     assert mx.at_centre
     assert_allclose(run.end["p_max"][-1], mx.value, rtol=1e-12, err_msg="FMU p_max vs field maximum")
+
+
+@pytest.mark.parametrize("name", ["step", "held", "ramp-hold"])
+def test_points_just_inside_the_contour(name):
+    """rho one or two ulps below a(t)^2 where C rho^3 rounds to >= K F(t): P must be ~0 and >= 0."""
+    case = CASES[name]
+    field = PressureField(CONST, case.path)
+    t = np.linspace(0.01, 3.0, 20000) * T1
+    KF = field.KF(t)
+    A = field.A(t)
+    found = 0
+    for k in (1, 2):
+        rho = A * (1 - k * 2.0**-53)
+        hit = (rho < A) & (CONST.C * rho**3 >= KF)
+        for tj, rj, Aj in zip(t[hit][:5], rho[hit][:5], A[hit][:5], strict=True):
+            P = field.profile(np.array([rj, 0.5 * rj]), float(tj))
+            p0 = P0_COEF * Aj**2
+            assert 0.0 <= P[0] <= 1e-20 * p0, f"{name}, t = {tj}: P = {P[0] / p0:.2e} p0 on the contour"
+            assert_allclose(P[1], _P_ref(case, 0.5 * rj, float(tj)), rtol=0, atol=1e-11 * p0)
+            found += 1
+    assert found > 0, "no rounding case in the grid: the test would not test anything"

@@ -551,6 +551,8 @@ class PressureField:
         target = self._C * r**3
         k = np.searchsorted(tab.V, target, side="right")
         k = np.where(target > 0.0, k, 0)  # the centre enters at t_on exactly
+        # rho < A_t may still give C rho^3 >= K F(t) by rounding: such points enter at t
+        k = np.minimum(k, tab.V.size - 1)
         j = k // 2
         in_panel = (k % 2) == 1
         ts = tab.edges[np.minimum(j, tab.edges.size - 1)].copy()
