@@ -442,3 +442,18 @@ def test_points_just_inside_the_contour(name):
             assert_allclose(P[1], _P_ref(case, 0.5 * rj, float(tj)), rtol=0, atol=1e-11 * p0)
             found += 1
     assert found > 0, "no rounding case in the grid: the test would not test anything"
+
+
+def test_linear_centre_equals_load_history_step_linear():
+    """Piecewise-linear load: the field's centre value and LoadHistory.step_linear (the exact
+    integrator of a master that sets input derivatives) agree at every sample."""
+    lh = LoadHistory(CONST)
+    field = PressureField(CONST, SampledLoad(_lin_t, _lin_F, "linear"))
+    worst = 0.0
+    for n in range(len(_lin_t) - 1):
+        h = float(_lin_t[n + 1] - _lin_t[n])
+        lh.step_linear(float(_lin_F[n]), float((_lin_F[n + 1] - _lin_F[n]) / h), h)
+        got = float(field.centre_pressure(_lin_t[n + 1]))
+        expected = lh.outputs(float(_lin_F[n + 1])).p_max
+        worst = max(worst, abs(got / expected - 1))
+    assert worst < 1e-12, f"linear centre vs step_linear: {worst:.2e}"
