@@ -750,18 +750,22 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     fmi2Status status = fmi2OK;
     const double t = currentCommunicationPoint, h = communicationStepSize;
     char rt[40], rh[40], rF[40];
-    int n_tension;
+    int n_tension, app_valid;
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2DoStep");
     d = &inst->d;
-    repr(t, rt);
-    repr(h, rh);
-    repr(d->F, rF);
-    if (!isfinite(t)) FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s is not finite: step refused", rt);
-    if (!(isfinite(h) && h > 0.0))
+#define REPRS() (repr(t, rt), repr(h, rh), repr(d->F, rF)) /* formatted only when a message is logged */
+    if (!isfinite(t)) {
+        REPRS();
+        FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s is not finite: step refused", rt);
+    }
+    if (!(isfinite(h) && h > 0.0)) {
+        REPRS();
         FAIL(inst, "fmi2DoStep: communication step size %s s is invalid (must be finite and > 0): step refused", rh);
+    }
     if (fabs(t - d->hist.time) > 1e-9 * (1.0 + fabs(d->hist.time))) {
         char re[40];
+        REPRS();
         repr(d->hist.time, re);
         FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s, expected %s s (the end of the last step): "
                    "step refused", rt, re);
@@ -769,6 +773,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     /* tension */
     if (d->F < 0.0) {
         if (!d->negative_warned) {
+            REPRS();
             d->negative_warned = 1;
             cc_log(inst, fmi2Warning,
                    "load F = %s N < 0 at t = %s s: tension carries no contact; contact outputs are zero and the "
@@ -779,12 +784,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         d->negative_warned = 0;
     }
     /* validity at the application of F (DESIGN.md section 1) */
-    cc_outputs_now(&d->c, &d->hist, d->F, &inst->out);
-    inst->out_fresh = 1;
-    if (d->hist.valid && !inst->out.valid) {
+    app_valid = cc_application_is_valid(&d->c, &d->hist, d->F);
+    if (d->hist.valid && !app_valid) {
         char r1[40], r2[40];
+        REPRS();
         repr(d->hist.KF_applied, r1);
-        repr(inst->out.KF, r2);
+        repr(cc_KF_now(&d->c, &d->hist, d->F), r2);
         if (d->stop_when_invalid) {
             FAIL(inst, "applying F = %s N at t = %s s decreases K F from %s N to %s N: the contact zone would "
                        "shrink, outside the closed form's validity (dF/dt + chi F >= 0); stop_when_invalid = true: "
@@ -805,10 +810,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         cc_step_held(&d->c, &next, d->F, h);
         n_tension = 0;
     } else {
-        const int was_valid = inst->out.valid; /* the application of F kept the history valid */
+        const int was_valid = app_valid; /* the application of F kept the history valid */
         n_tension = cc_step_linear(&d->c, &next, d->F, d->dFdt, h);
         if (was_valid && !next.valid) {
             char rd[40];
+            REPRS();
             repr(d->dFdt, rd);
             if (d->stop_when_invalid)
                 FAIL(inst, "the load F = %s N + %s N/s (t - %s s) decreases K F within the step of %s s: the "
@@ -825,6 +831,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         }
         if (n_tension > 0 && d->F >= 0.0 && !d->negative_warned) {
             char rd[40];
+            REPRS();
             repr(d->dFdt, rd);
             d->negative_warned = 1;
             cc_log(inst, fmi2Warning,
@@ -835,6 +842,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     }
     if (!(isfinite(next.F_int) && isfinite(next.KF_end) && isfinite(next.p_centre))) {
         char rk[40];
+        REPRS();
         repr(next.KF_end, rk);
         FAIL(inst, "fmi2DoStep: load F = %s N over %s s leaves the floating-point range (K F = %s N): step refused",
              rF, rh, rk);
@@ -844,6 +852,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     d->hist = next;
     mark_dirty(inst);
     return status;
+#undef REPRS
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

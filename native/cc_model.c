@@ -256,12 +256,20 @@ double cc_KF_now(const cc_constants *c, const cc_history *st, double F) {
     return (F > 0.0 ? F : 0.0) + c->chi * st->F_int;
 }
 
-static int application_is_valid(const cc_constants *c, const cc_history *st, double F) {
+int cc_application_is_valid(const cc_constants *c, const cc_history *st, double F) {
     return st->valid && cc_KF_now(c, st, F) >= st->KF_applied * (1.0 - CC_VALIDITY_RTOL);
 }
 
-static double centre_pressure_now(const cc_constants *c, const cc_history *st, double F) {
-    return st->p_centre + (cc_p0(c, cc_KF_now(c, st, F)) - cc_p0(c, st->KF_end));
+#define application_is_valid cc_application_is_valid
+
+/* p0(K F) for K F = KF_now(F); the cached p0(KF_end) when they coincide */
+static double p0_now(const cc_constants *c, const cc_history *st, double KF) {
+    return KF == st->KF_end ? st->p0_end : cc_p0(c, KF);
+}
+
+/* P_c = p0 - chi J with K F = KF applied now (LoadHistory.centre_pressure_now) */
+static double centre_pressure_at(const cc_history *st, double p0_KF) {
+    return st->p_centre + (p0_KF - st->p0_end);
 }
 
 void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_outputs *out) {
@@ -276,7 +284,7 @@ void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_ou
         const double a = cbrt(sqrt(KF / c->C));
         const double a2 = a * a;
         const double b = c->s * a;
-        const double pc = centre_pressure_now(c, st, F);
+        const double pc = centre_pressure_at(st, p0_now(c, st, KF));
         out->a = a;
         out->b = b;
         out->delta0 = c->delta_coef * a2;
@@ -332,12 +340,13 @@ void cc_step_held(const cc_constants *c, cc_history *st, double F, double h) {
     const double load = F > 0.0 ? F : 0.0;
     const double Y0 = load + c->chi * st->F_int;
     const int valid = application_is_valid(c, st, F);
-    const double p_start = centre_pressure_now(c, st, F);
+    const double p0_Y0 = p0_now(c, st, Y0);
+    const double p_start = centre_pressure_at(st, p0_Y0);
     const double x = c->chi * h;
     double p_end, F_int;
     if (x > 0.0 && load > 0.0) {
         const double beta = load / Y0;
-        p_end = exp(-x) * p_start + cc_p0(c, Y0) * (2.0 / 3.0) * beta * cc_creep_kernel_G(x, beta);
+        p_end = exp(-x) * p_start + p0_Y0 * (2.0 / 3.0) * beta * cc_creep_kernel_G(x, beta);
     } else {
         p_end = exp(-x) * p_start;
     }
@@ -345,6 +354,7 @@ void cc_step_held(const cc_constants *c, cc_history *st, double F, double h) {
     st->time = st->time + h;
     st->F_int = F_int;
     st->KF_end = load + c->chi * F_int;
+    st->p0_end = st->KF_end == Y0 ? p0_Y0 : cc_p0(c, st->KF_end);
     st->p_centre = p_end;
     st->KF_applied = Y0;
     st->valid = valid;
@@ -550,7 +560,7 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
         return F0 < 0.0 ? 1 : 0;
     }
     valid = application_is_valid(c, st, F0);
-    p = centre_pressure_now(c, st, F0);
+    p = centre_pressure_at(st, p0_now(c, st, cc_KF_now(c, st, F0)));
     I = st->F_int;
     t_cross = -F0 / dFdt;
     cuts[0] = 0.0;
@@ -595,6 +605,7 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
     st->time = st->time + h;
     st->F_int = I;
     st->KF_end = load_end + chi * I;
+    st->p0_end = cc_p0(c, st->KF_end);
     st->p_centre = p;
     st->KF_applied = st->KF_end;
     st->valid = valid && drop_ok;
@@ -613,8 +624,8 @@ void cc_output_derivatives(const cc_constants *c, const cc_history *st, double F
     {
         const double KFdot = dFdt + c->chi * F; /* d(K F)/dt, eq. 8.6 */
         const double r = KFdot / o.KF;          /* d ln(K F)/dt */
-        const double pc = centre_pressure_now(c, st, F);
-        const double p0 = cc_p0(c, o.KF);
+        const double p0 = p0_now(c, st, o.KF);
+        const double pc = centre_pressure_at(st, p0);
         d->KF = KFdot;
         d->a = o.a * r / 6.0;
         d->b = o.b * r / 6.0;

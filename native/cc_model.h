@@ -46,6 +46,7 @@ typedef struct {
     double p_centre;    /* P_c = p0 - chi J at `time`, last load held [Pa] */
     double KF_applied;  /* K F when the last load was applied [N] */
     int valid;          /* 0 once K F decreased at an application */
+    double p0_end;      /* p0(KF_end) [Pa], kept with KF_end (saves a cube root per call) */
 } cc_history;
 
 /* Outputs at one instant (ContactOutputs of load_history.py). */
@@ -72,6 +73,9 @@ double cc_KF_now(const cc_constants *c, const cc_history *st, double F);
 
 /* p0 = p0_coef (K F / C)^(2/3) [Pa], eqs. 2.7Phb, 3.11. */
 double cc_p0(const cc_constants *c, double KF);
+
+/* Would applying F now keep the history valid? (application_is_valid) */
+int cc_application_is_valid(const cc_constants *c, const cc_history *st, double F);
 
 /* Outputs with load F [N] applied now (direct feedthrough). */
 void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_outputs *out);
