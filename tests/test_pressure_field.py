@@ -111,6 +111,12 @@ CASES = {
         lambda t: F0 * math.sqrt(t / T1),
         lambda t: F0 * (2 / 3) * t * math.sqrt(t / T1),
     ),
+    "t^4": Case(
+        "t^4",
+        CallableLoad(lambda t: F0 * (t / T1) ** 4, lambda t: F0 * T1 * (t / T1) ** 5 / 5),
+        lambda t: F0 * (t / T1) ** 4,
+        lambda t: F0 * T1 * (t / T1) ** 5 / 5,
+    ),
     "held": _held_case("held", _held_t, _held_F),
 }
 
