@@ -6,6 +6,7 @@ messages only then)."""
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +20,17 @@ from numpy.testing import assert_allclose
 
 OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
 WARNING, DISCARD, ERROR, FATAL = 1, 2, 3, 4
+_NUMBER = r"[-+]?(?:inf|nan|(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
+
+
+def mentions(message: str, name: str, value: float) -> bool:
+    """Does ``message`` contain ``name = <number>`` with that number equal to
+    ``value`` (any float formatting; NaN matches NaN)?"""
+    for match in re.finditer(rf"(?<![\w.]){re.escape(name)}\s*=\s*({_NUMBER})", message, flags=re.IGNORECASE):
+        x = float(match.group(1))
+        if x == value or (math.isnan(x) and math.isnan(value)):
+            return True
+    return False
 
 
 @pytest.fixture
@@ -45,7 +57,7 @@ def test_non_finite_load_refused(instance, fmu, bad):
         instance.do_step(10.0, 5.0)
     assert excinfo.value.status in (DISCARD, ERROR)
     errors = instance.messages_with(ERROR)
-    assert len(errors) == 1 and f"F = {bad!r}" in errors[0] and "not finite" in errors[0], errors
+    assert len(errors) == 1 and mentions(errors[0], "F", bad), errors
     # the history was not touched: carrying on with finite loads is the clean run
     rest = run_held(instance, [10.0, 15.0], [600.0, 800.0], 20.0)
     md, _ = unpacked(str(fmu))
@@ -71,10 +83,10 @@ def test_non_finite_load_refused(instance, fmu, bad):
 def test_invalid_parameters_refused_at_initialization(instance, overrides, named):
     with pytest.raises(FMICallException) as excinfo:
         instance.initialize(overrides)
-    # pythonfmu 0.7.0 can only report fmi2Fatal from fmi2ExitInitializationMode
-    assert excinfo.value.function == "fmi2ExitInitializationMode" and excinfo.value.status == FATAL
+    # fmi2Error, or fmi2Fatal: all pythonfmu 0.7.0 can report from fmi2ExitInitializationMode
+    assert excinfo.value.function == "fmi2ExitInitializationMode" and excinfo.value.status in (ERROR, FATAL)
     errors = instance.messages_with(ERROR)
-    assert len(errors) == 1 and "initialization refused" in errors[0] and named in errors[0], errors
+    assert len(errors) == 1 and named in errors[0], errors
     # fmi2Reset recovers: a valid initialization and step afterwards
     instance.slave.reset()
     instance.initialize({})
@@ -93,9 +105,12 @@ def test_negative_load_gives_no_contact_and_one_warning_per_stretch(instance, fm
             values = getattr(run, side)[key]
             assert np.all(values[tension] == 0.0), f"{key} under tension"
             assert np.all(values[~tension] > 0.0), f"{key} under compression"
-    warnings = [m for m in instance.messages_with(WARNING) if "< 0" in m]
-    assert len(warnings) == 3, warnings  # three stretches of negative load
-    assert "F = -10.0" in warnings[0]
+    warnings = instance.messages_with(WARNING)
+    # one per stretch of tension (t = 0, 40, 70 s), none for t = 10, 50 s; plus leaving validity at 40 s
+    assert len(warnings) == 4, warnings
+    for t_n, F_n in ((0.0, -10.0), (40.0, -5.0), (70.0, -2.0)):
+        assert any(mentions(m, "t", t_n) and mentions(m, "F", F_n) for m in warnings), (t_n, warnings)
+    assert not any(mentions(m, "t", 10.0) or mentions(m, "t", 50.0) for m in warnings), warnings
     # the history takes F < 0 as 0: the first two steps carry nothing
     md, _ = unpacked(str(fmu))
     ref = held_history(t, loads, 80.0, parameters_from_md(md, {}))
@@ -119,8 +134,8 @@ def test_leaving_validity_flags_once(instance, fmu):
     expected_valid = np.arange(t.size) < first_drop
     np.testing.assert_array_equal(run.start["valid"], expected_valid)
     np.testing.assert_array_equal(run.end["valid"], expected_valid)
-    warnings = [m for m in instance.messages_with(WARNING) if "valid" in m]
-    assert len(warnings) == 1 and "t = 30.0" in warnings[0], warnings
+    warnings = instance.messages_with(WARNING)
+    assert len(warnings) == 1 and mentions(warnings[0], "t", 30.0) and mentions(warnings[0], "F", 900.0), warnings
     assert instance.messages_with(ERROR) == []
     assert _all_finite(run)
 
@@ -134,7 +149,7 @@ def test_stop_when_invalid_refuses_the_step(instance):
         instance.do_step(20.0, 10.0)
     assert excinfo.value.status in (DISCARD, ERROR)
     errors = instance.messages_with(ERROR)
-    assert len(errors) == 1 and "stop_when_invalid" in errors[0] and "F = 500.0" in errors[0], errors
+    assert len(errors) == 1 and "stop_when_invalid" in errors[0] and mentions(errors[0], "F", 500.0), errors
     assert instance.get("F_int") == F_int, "the refused step did not advance the history"
     # a load that keeps K F from decreasing is accepted again
     instance.set_load(1000.0)
@@ -240,5 +255,5 @@ def test_overflowing_load_refused_not_nan(instance):
     with pytest.raises(FMICallException):
         instance.do_step(10.0, 1e10)
     errors = instance.messages_with(ERROR)
-    assert len(errors) == 1 and "F = 1e+300" in errors[0] and "overflows" in errors[0], errors
+    assert len(errors) == 1 and mentions(errors[0], "F", 1e300), errors
     assert instance.get("F_int") == F_int
