@@ -111,35 +111,72 @@ def test_fmu_state_get_set_and_serialize_round_trip(fmu):
     assert restored.calculated == reference.calculated  # the parameters travel with the state
 
 
-def test_serialized_state_holds_the_whole_history(fmu):
-    """The serialized state carries the HistoryState fields and the flags,
-    not only registered variables; and a state taken after the history left
-    validity restores valid = false without a second warning."""
+def _invalid_history(inst: FmuInstance) -> None:
+    inst.initialize({})
+    run_held(inst, [0.0, 10.0, 20.0], [800.0, 800.0, 100.0], 30.0)  # the drop to 100 N is invalid
+    assert inst.get("valid") is False
+
+
+def test_serialized_state_holds_the_whole_history(python_fmu):
+    """The pythonfmu FMU's serialized state (JSON) carries the HistoryState
+    fields, the loads and the warning flags, not only registered variables."""
+    inst = FmuInstance(str(python_fmu))
+    try:
+        _invalid_history(inst)
+        state = inst.slave.getFMUstate()
+        blob = inst.slave.serializeFMUstate(state)
+        inst.slave.freeFMUstate(state)
+        F_int = inst.get("F_int")
+    finally:
+        inst.free()
+    decoded = json.loads(blob.decode("utf-8"))
+    history = decoded["history"]
+    assert set(history) == {"time", "F_int", "KF_end", "p_centre", "KF_applied", "valid"}
+    assert history["valid"] is False and history["time"] == 30.0
+    assert history["F_int"] == F_int == 800.0 * 20.0 + 100.0 * 10.0
+    assert decoded["invalid_warned"] is True and decoded["negative_warned"] is False
+    assert decoded["F"] == 100.0 and decoded["F_held"] == 100.0
+
+
+def test_restored_state_keeps_validity_and_warning_flag(fmu):
+    """A state taken after the history left validity restores valid = false
+    in a fresh instance, without a second warning; one taken before restores
+    valid = true."""
     inst = FmuInstance(str(fmu))
     other = FmuInstance(str(fmu), instance_name="restored")
     try:
         inst.initialize({})
-        run_held(inst, [0.0, 10.0, 20.0], [800.0, 800.0, 100.0], 30.0)  # the drop to 100 N is invalid
+        run_held(inst, [0.0, 10.0], [800.0, 800.0], 20.0)
+        blob_valid = _serialized(inst)
+        run_held(inst, [20.0], [100.0], 30.0)  # the drop to 100 N is invalid
         assert inst.get("valid") is False
-        state = inst.slave.getFMUstate()
-        blob = inst.slave.serializeFMUstate(state)
-        inst.slave.freeFMUstate(state)
-        decoded = json.loads(blob.decode("utf-8"))
-        history = decoded["history"]
-        assert set(history) == {"time", "F_int", "KF_end", "p_centre", "KF_applied", "valid"}
-        assert history["valid"] is False and history["time"] == 30.0
-        assert history["F_int"] == inst.get("F_int") == 800.0 * 20.0 + 100.0 * 10.0
-        assert decoded["invalid_warned"] is True and decoded["F"] == 100.0
+        blob_invalid = _serialized(inst)
 
         other.initialize({})
-        st = other.slave.deSerializeFMUstate(blob)
-        other.slave.setFMUstate(st)
-        other.slave.freeFMUstate(st)
+        _restore(other, blob_invalid)
         other.set_load(50.0)
         other.do_step(30.0, 10.0)
         assert other.get("valid") is False
-        warnings = [m for m in other.messages_with(1) if "valid" in m]
-        assert warnings == [], "the warning flag travels with the state"
+        assert other.messages_with(1) == [], "the warning flag travels with the state"
+
+        _restore(other, blob_valid)
+        assert other.get("valid") is True and other.get("F_int") == 800.0 * 20.0
+        other.set_load(100.0)
+        other.do_step(20.0, 10.0)
+        assert other.get("valid") is False and len(other.messages_with(1)) == 1
     finally:
         inst.free()
         other.free()
+
+
+def _serialized(inst: FmuInstance) -> bytes:
+    state = inst.slave.getFMUstate()
+    blob = inst.slave.serializeFMUstate(state)
+    inst.slave.freeFMUstate(state)
+    return blob
+
+
+def _restore(inst: FmuInstance, blob: bytes) -> None:
+    state = inst.slave.deSerializeFMUstate(blob)
+    inst.slave.setFMUstate(state)
+    inst.slave.freeFMUstate(state)
