@@ -463,3 +463,17 @@ def test_linear_centre_equals_load_history_step_linear():
         expected = lh.outputs(float(_lin_F[n + 1])).p_max
         worst = max(worst, abs(got / expected - 1))
     assert worst < 1e-12, f"linear centre vs step_linear: {worst:.2e}"
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_non_increasing_along_rho(name):
+    """P = p0_coef int e^{-chi (t - tau)} d_tau (A(tau) - rho)_+^2, and each increment of
+    (A - rho)_+^2 over a time where A grows is non-increasing in rho: so P itself is
+    non-increasing in rho = x1^2 + x2^2/s^2, and its maximum is the centre value."""
+    case = CASES[name]
+    field = PressureField(CONST, case.path)
+    for t in TIMES:
+        A_t = _A(case.KF(t))
+        p0 = P0_COEF * A_t**2
+        P = field.profile(np.linspace(0.0, A_t, 2001), t)
+        assert np.all(np.diff(P) <= 1e-15 * p0), f"{name}, t = {t}: P increases along rho by {np.diff(P).max():.2e}"

@@ -37,6 +37,13 @@ changes P by O(dt^3)).  For the held loads of an FMU master
 application and the contact zone jumps with it; eq. (8.12) with its Heaviside
 factor covers that (``t*`` is then the application time).
 
+Maximum at the centre: integrating eq. (8.7) by parts,
+``P = p0_coef int_[0,t] exp(-chi (t - tau)) d_tau (A(tau) - rho)_+^2``; while A
+grows, every increment ``(A2 - rho)_+^2 - (A1 - rho)_+^2`` (A2 >= A1) is
+non-increasing in rho, and the weights are positive.  So P is non-increasing
+in rho for every admissible history, and ``max P = P(0, 0, t)`` (eq. (8.13)),
+the FMU's ``p_max``.
+
 Validity: the field is the solution only while ``K F`` never decreases
 (``dF/dt + chi F >= 0``, DESIGN.md section 1).  The evaluation checks this on
 its time mesh and raises :class:`ValueError` otherwise.  A held load that
