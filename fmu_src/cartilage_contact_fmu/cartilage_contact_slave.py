@@ -59,6 +59,7 @@ from cartilage_contact_fmu.interface import MODEL_NAME, VARIABLES
 STATE_FORMAT = "CartilageContact/fmu-state/1"
 
 _REAL_PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter" and v.type == "Real")
+_SETTABLE = (Fmi2Causality.input, Fmi2Causality.parameter)
 _HISTORY_FIELDS = ("time", "F_int", "KF_end", "p_centre", "KF_applied", "valid")
 #: Outputs while the parameters are invalid (before a successful initialization).
 _NO_CONTACT = ContactOutputs(a=0.0, b=0.0, delta0=0.0, p_max=0.0, contact_area=0.0, valid=True, KF=0.0)
@@ -95,10 +96,9 @@ class CartilageContact(Fmi2Slave):
         # getter tables for the fast get_real / get_boolean below
         self._real_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Real)}
         self._boolean_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Boolean)}
-        self._real_setters = {vr: var.setter for vr, var in self.vars.items() if isinstance(var, Real) and var.setter}
-        self._boolean_setters = {
-            vr: var.setter for vr, var in self.vars.items() if isinstance(var, Boolean) and var.setter
-        }
+        settable = {vr: var for vr, var in self.vars.items() if var.causality in _SETTABLE}
+        self._real_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Real)}
+        self._boolean_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Boolean)}
 
     # ----------------------------------------------------------- registration
     def _make_variable(self, v):
