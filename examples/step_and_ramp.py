@@ -1,0 +1,101 @@
+"""The main job: build the FMU and simulate a step and a ramp load with fmpy.
+
+Builds ``dist/CartilageContact.fmu`` (python build_fmu.py) if it is not there, then
+drives it with fmpy's ``FMU2Slave`` as a co-simulation master does: at each
+communication point set the load F, read the outputs, ``doStep``.  Two load cases,
+default parameters (DESIGN.md knee-like orders of magnitude):
+
+* step: F = 1000 N from t = 0, held for 30 min;
+* ramp: F from 0 to 1000 N over 10 min (sampled at the communication points and held
+  over each step, FMI 2.0 semantics), then held to 30 min.
+
+Writes ``out/step_and_ramp.csv`` with columns ``case,time,F,a,b,delta0,p_max,contact_area,valid``
+(SI units) and prints a few rows.
+
+Run: ``python examples/step_and_ramp.py [--fmu PATH] [--csv PATH] [--dt SECONDS]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
+STOP = 1800.0  # [s]
+F_MAX = 1000.0  # [N]
+T_RAMP = 600.0  # [s]
+
+
+def load_cases() -> dict:
+    """Load F(t) [N] of each case, as functions of time [s]."""
+    return {
+        "step": lambda t: F_MAX,
+        "ramp": lambda t: F_MAX * min(t / T_RAMP, 1.0),
+    }
+
+
+def simulate(fmu_path: Path, load, stop: float, dt: float) -> list[dict]:
+    """Run one load case; one row per communication point (outputs after setting F)."""
+    md = read_model_description(str(fmu_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    folder = extract(str(fmu_path))
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=folder,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="knee",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=stop)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    rows = []
+    n_steps = round(stop / dt)
+    for n in range(n_steps + 1):
+        t = n * dt
+        F = load(t)
+        fmu.setReal([vr["F"]], [F])
+        values = fmu.getReal([vr[name] for name in OUTPUTS])
+        (valid,) = fmu.getBoolean([vr["valid"]])
+        rows.append({"time": t, "F": F, **dict(zip(OUTPUTS, values)), "valid": int(valid)})
+        if n < n_steps:
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+    fmu.terminate()
+    fmu.freeInstance()
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fmu", type=Path, default=ROOT / "dist" / "CartilageContact.fmu")
+    parser.add_argument("--csv", type=Path, default=ROOT / "out" / "step_and_ramp.csv")
+    parser.add_argument("--dt", type=float, default=10.0, help="communication step [s] (default 10)")
+    args = parser.parse_args(argv)
+    if not args.fmu.exists():
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--outdir", str(args.fmu.parent)], check=True)
+    args.csv.parent.mkdir(parents=True, exist_ok=True)
+    with args.csv.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=["case", "time", "F", *OUTPUTS, "valid"])
+        writer.writeheader()
+        for case, load in load_cases().items():
+            rows = simulate(args.fmu, load, STOP, args.dt)
+            writer.writerows({"case": case, **row} for row in rows)
+            for row in (rows[0], rows[len(rows) // 3], rows[-1]):
+                print(
+                    f"{case:4s} t = {row['time']:6.0f} s  F = {row['F']:6.1f} N  a = {row['a'] * 1e3:6.3f} mm  "
+                    f"b = {row['b'] * 1e3:6.3f} mm  delta0 = {row['delta0'] * 1e6:7.2f} um  "
+                    f"p_max = {row['p_max'] / 1e6:6.3f} MPa  valid = {bool(row['valid'])}"
+                )
+    print(f"wrote {args.csv}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
