@@ -17,8 +17,9 @@ with ``z0 = 1/beta``, ``z = z0 + x`` and Kummer's ``M = 1F1``::
 
     G = (3/2) beta^(-1/3) [ z^(2/3) M(1; 5/3; -z) - e^(-x) z0^(2/3) M(1; 5/3; -z0) ]
 
-(``int_0^z w^(-1/3) e^w dw = (3/2) z^(2/3) e^z M(1; 5/3; -z)``), used for x > 0.5;
-below, a 10-node Gauss-Legendre rule is exact to rounding.  During the ramp,
+(``int_0^z w^(-1/3) e^w dw = (3/2) z^(2/3) e^z M(1; 5/3; -z)``), used for x > 0.5 with
+``E(z) = (3/2) z^(2/3) M(1; 5/3; -z)`` from Chebyshev series per octave (and its asymptotic
+series for z >= 256); below, a 10-node Gauss-Legendre rule is exact to rounding.  During the ramp,
 ``P_c(T) = p0_coef (F1 T/(T1 C))^(2/3) Phi(chi T)`` with::
 
     Phi(X) = 2 int_0^1 s (1 + X s^3) (1 + X s^3/2)^(-1/3) exp(-X (1 - s^3)) ds
@@ -30,6 +31,7 @@ the backward variable ``v = X (1 - sigma)`` up to ``v = 40`` on 10 panels of 16 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +45,7 @@ from cartilage_contact import (
     effective_curvatures,
     layer_modulus_m,
 )
-from cartilage_contact.load_history import VALIDITY_RTOL
-from scipy.special import hyp1f1
+from cartilage_contact.load_history import VALIDITY_RTOL, creep_kernel_G
 
 from .inputs import RampLoad, StepLoad, TableLoad
 
@@ -122,12 +123,61 @@ def grid_constants(values: dict[str, np.ndarray]) -> DerivedConstants:
     )
 
 
+def _E_reference(z: float) -> float:
+    """``E(z) = exp(-z) int_0^z w^(-1/3) exp(w) dw`` from the scalar held-step kernel:
+    ``E(z) = G(z - 1, 1) + exp(1 - z) E(1)`` (substitute w = 1 + x - v in G)."""
+    t, w = np.polynomial.legendre.leggauss(20)
+    s = 0.5 * (1.0 + t)
+    E1 = math.exp(-1.0) * float(np.sum(0.5 * w * 3.0 * s * np.exp(s**3)))  # w = s^3: int_0^1 3 s e^(s^3) ds
+    return creep_kernel_G(z - 1.0, 1.0) + math.exp(1.0 - z) * E1
+
+
+#: Octaves [2^j, 2^(j+1)), j = 0..7, of ``z^(1/3) E(z)`` (an entire function of z) as
+#: Chebyshev series of degree 18 (error below 2e-15), built once from :func:`_E_reference`.
+_E_OCTAVES = 8
+_E_COEF = [
+    np.polynomial.chebyshev.Chebyshev.interpolate(
+        np.vectorize(lambda z: z ** (1.0 / 3.0) * _E_reference(float(z))), 18, domain=[2.0**j, 2.0 ** (j + 1)]
+    ).coef
+    for j in range(_E_OCTAVES)
+]
+
+
+def _E(z: np.ndarray) -> np.ndarray:
+    """``E(z) = exp(-z) int_0^z w^(-1/3) exp(w) dw = (3/2) z^(2/3) M(1; 5/3; -z)`` for z >= 1.
+
+    Chebyshev series per octave below z = 256, the asymptotic series
+    ``z^(-1/3) sum_k (1/3)_k z^-k`` (8 terms, relative error below 1e-15) above.
+    """
+    z = np.asarray(z, dtype=float)
+    out = np.empty(z.shape)
+    mant, expo = np.frexp(z)  # z = mant 2^expo, mant in [0.5, 1): octave j = expo - 1
+    t = 4.0 * mant - 3.0
+    big = expo > _E_OCTAVES
+    for j in range(_E_OCTAVES):
+        sel = expo == j + 1
+        if np.any(sel):
+            out[sel] = np.polynomial.chebyshev.chebval(t[sel], _E_COEF[j])
+    out /= np.cbrt(z)
+    if np.any(big):
+        zb = z[big]
+        inv = 1.0 / zb
+        total = np.ones_like(zb)
+        term = np.ones_like(zb)
+        for k in range(1, 8):
+            term = term * (k - 2.0 / 3.0) * inv
+            total += term
+        out[big] = total / np.cbrt(zb)
+    return out
+
+
 def creep_kernel_G_vec(x: np.ndarray, beta: np.ndarray | float) -> np.ndarray:
     """``G(x, beta) = int_0^x (1 + beta (x - v))^(-1/3) exp(-v) dv``, vectorised.
 
     The kernel of a held-load step of the centre pressure (module docstring; the scalar
     :func:`cartilage_contact.creep_kernel_G`).  ``x = chi h`` >= 0, ``beta = F/(K F)``
-    in (0, 1] [dimensionless].
+    in (0, 1] [dimensionless].  For x > 0.5, ``G = beta^(-1/3) [E(z) - exp(-x) E(z0)]``
+    with ``z0 = 1/beta``, ``z = z0 + x`` (:func:`_E`); below, 10-node Gauss-Legendre.
     """
     x = np.asarray(x, dtype=float)
     scalar_beta = np.ndim(beta) == 0
@@ -146,17 +196,12 @@ def creep_kernel_G_vec(x: np.ndarray, beta: np.ndarray | float) -> np.ndarray:
     if np.any(big):
         xb = x[big]
         if scalar_beta:
-            b = float(beta)
-            z0 = 1.0 / b
-            tail0 = z0 ** (2.0 / 3.0) * float(hyp1f1(1.0, _M_B, -z0))
-            pref = 1.5 * b ** (-1.0 / 3.0)
+            z0 = 1.0 / float(beta)
+            E0 = float(_E(np.array([z0]))[0])
         else:
-            b = beta_b[big]
-            z0 = 1.0 / b
-            tail0 = z0 ** (2.0 / 3.0) * hyp1f1(1.0, _M_B, -z0)
-            pref = 1.5 * np.cbrt(z0)
-        z = z0 + xb
-        out[big] = pref * (np.cbrt(z) ** 2 * hyp1f1(1.0, _M_B, -z) - np.exp(-xb) * tail0)
+            z0 = 1.0 / beta_b[big]
+            E0 = _E(z0)
+        out[big] = np.cbrt(z0) * (_E(z0 + xb) - np.exp(-xb) * E0)
     return out
 
 

@@ -122,8 +122,10 @@ class SweepGrid:
     def validate(self) -> None:
         """Every grid point must be a valid parameter set.
 
-        Single-parameter rules are checked value by value; the curvature rule (both
-        effective curvatures positive) over the grid of the radii that vary.
+        Single-parameter rules are checked value by value (vectorised; the scalar rule of
+        :meth:`cartilage_contact.ContactParameters.validate` words the message), the
+        curvature rule (both effective curvatures positive) over the grid, when a radius
+        or psi varies.
 
         Raises
         ------
@@ -131,14 +133,25 @@ class SweepGrid:
             Naming the ``--vary`` option, the offending value and the rule.
         """
         for v in self.varies:
-            for value in v.values:
+            kind = v.targets[0].split(".")[-1]
+            x = v.values
+            if kind in ("h", "mu_s"):
+                bad = ~(np.isfinite(x) & (x > 0.0))
+            elif kind == "k":
+                bad = ~(np.isfinite(x) & (x >= 0.0))
+            elif kind in ("R1", "R2"):
+                bad = np.isnan(x) | (x == 0.0)
+            else:
+                bad = ~np.isfinite(x)
+            for value in x[bad][:1]:
                 changes = {_FIELD[t]: float(value) for t in v.targets}
                 try:
                     replace(self.base, **changes).validate()
                 except ParameterError as exc:
-                    if exc.name.startswith("1/R"):
-                        continue  # combinations: checked below
                     raise InputError(f"--vary {v.name}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+        geometry = {"body1.R1", "body1.R2", "body2.R1", "body2.R2", "psi"}
+        if not any(set(v.targets) & geometry for v in self.varies):
+            return  # the base set was validated when it was read
         for start in range(0, self.size, CHUNK):
             stop = min(start + CHUNK, self.size)
             block = self.block(start, stop)
@@ -196,7 +209,14 @@ def _rows(block: dict[str, np.ndarray], const, res: GridResult) -> list[np.ndarr
 
 
 def _format(cols: list[np.ndarray], valid: np.ndarray) -> str:
-    text_cols = [list(map(repr, np.broadcast_to(c, valid.shape).tolist())) for c in cols]
+    n = valid.size
+    text_cols = []
+    for c in cols:
+        c = np.broadcast_to(c, valid.shape)
+        if n and np.all(c == c[0]):  # a parameter that is not swept: format it once
+            text_cols.append([repr(float(c[0]))] * n)
+        else:
+            text_cols.append(list(map(repr, c.tolist())))
     text_cols.append(["1" if v else "0" for v in valid.tolist()])
     return "".join(",".join(row) + "\n" for row in zip(*text_cols, strict=True))
 
