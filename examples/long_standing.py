@@ -75,11 +75,9 @@ def run(outdir: Path) -> dict[str, dict[str, np.ndarray]]:
     with open(outdir / "long_standing.csv", "w", encoding="utf-8") as f:
         f.write("time,F_medial,area_medial,p_max_medial,F_lateral,area_lateral,p_max_lateral\n")
         m, lat = out["knee_medial"], out["knee_lateral"]
-        for i, t in enumerate(times):
-            f.write(
-                f"{t!r},{m['F'][i]!r},{m['area'][i]!r},{m['p_max'][i]!r},"
-                f"{lat['F'][i]!r},{lat['area'][i]!r},{lat['p_max'][i]!r}\n"
-            )
+        cols = [times, m["F"], m["area"], m["p_max"], lat["F"], lat["area"], lat["p_max"]]
+        for row in zip(*(c.tolist() for c in cols), strict=True):
+            f.write(",".join(map(repr, row)) + "\n")
     for name, r in out.items():
         i2 = int(np.searchsorted(times, 2.0))
         print(
