@@ -27,7 +27,7 @@ def main() -> None:
         "--load",
         choices=("step", "gait"),
         default="step",
-        help="step: 1000 N held; gait: 1000 (1 + 0.8 sin) N, unloading twice per cycle",
+        help="step: 1000 N held; gait: 1000 (1 + 0.8 sin) N, 20 cycles (the zone shrinks in each)",
     )
     args = ap.parse_args()
     p = ContactParameters()

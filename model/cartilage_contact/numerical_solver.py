@@ -87,8 +87,9 @@ table 4: 1000 N held for 1/chi, then 300 N):
   validity is ``K F(t) = max_{tau <= t} K F(tau)``, weaker than a never-decreasing
   ``K F``;
 * the pressure ``P = K^-1 p`` keeps a memory of the episode (it depends on the
-  whole history of ``p``), decaying like ``exp(-chi t)``: at chi t = 3.5 the
-  peak differs from the continued closed form by about 1 %.
+  whole history of ``p``), decaying like ``exp(-chi t)``: when ``K F`` regains
+  its maximum (chi t = 3.5) the peak still differs from the continued closed
+  form by 0.6 %, at chi t = 5 by 0.1 %.
 
 Contact-region outputs
 ----------------------
