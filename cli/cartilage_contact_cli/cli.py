@@ -105,7 +105,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if png_path is not None:
         from .plotting import plot_simulation  # noqa: PLC0415
 
-        title = f"{pset.source}: {load.describe()}, dt = {dt:g} s ({args.fmu} FMU)"
+        title = f"{pset.source}: {load.describe()}\ncommunication step {dt:g} s, {args.fmu} FMU through fmpy"
         plot_simulation(result.columns, png_path, title)
     cols = result.columns
     invalid = int(np.count_nonzero(~cols["valid"]))

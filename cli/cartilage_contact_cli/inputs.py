@@ -284,7 +284,7 @@ class TableLoad:
         return cum[i] + 0.5 * (Fi + self.force(t)) * (t - self.time[i])
 
     def describe(self) -> str:
-        return f"load history {self.path} ({len(self.time)} samples, 0 to {self.time[-1]:g} s)"
+        return f"load history {Path(self.path).name} ({len(self.time)} samples, 0 to {self.time[-1]:g} s)"
 
 
 Load = StepLoad | RampLoad | TableLoad

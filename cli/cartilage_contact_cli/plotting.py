@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
@@ -156,11 +157,13 @@ def plot_field(
     vmax = max(float(np.max(f)) for f in fields_) / 1e6 or 1.0
     grid = fig.add_gridspec(2, max(k, 2), height_ratios=(1.3, 1.0))
     levels = np.linspace(0.0, vmax, 13)
+    levels[0] = 1e-9 * vmax  # P = 0 (no contact) is left white, every contact value coloured
+    cmap = colormaps["magma_r"].with_extremes(under="white")
     mesh = None
     for i, (t, P, (a, b)) in enumerate(zip(times, fields_, axes_ab, strict=True)):
         ax = fig.add_subplot(grid[0, i])
-        mesh = ax.contourf(x * 1e3, x * 1e3, P / 1e6, levels=levels, cmap="magma")
-        ax.add_patch(Ellipse((0.0, 0.0), 2e3 * a, 2e3 * b, fill=False, color="cyan", lw=1.2))
+        mesh = ax.contourf(x * 1e3, x * 1e3, P / 1e6, levels=levels, cmap=cmap, extend="min")
+        ax.add_patch(Ellipse((0.0, 0.0), 2e3 * a, 2e3 * b, fill=False, color="tab:blue", lw=1.2))
         ax.set_aspect("equal")
         ax.set_title(f"t = {t:g} s", fontsize=10)
         ax.set_xlabel("x1 [mm]")
