@@ -1,0 +1,94 @@
+"""Cost of one co-simulation step of the native CartilageContact FMU.
+
+``python benchmarks/bench_native.py [--c-steps N] [--steps M] [--repeat R]``
+
+Builds both FMUs (``build_all``) into a temporary folder, then, in one run:
+
+* nanoseconds per step in a Python-free C host (``native/host/cc_host.c``,
+  ``dlopen`` of the binary): a loop in C of ``fmi2SetReal(F)``, ``fmi2DoStep``,
+  ``fmi2GetReal`` of five Real outputs and ``fmi2GetBoolean`` of ``valid``
+  (target <= 300 ns);
+* microseconds per step through fmpy's ``FMU2Slave`` (set F, doStep, get the six
+  Real outputs and ``valid``; the loop of ``bench_fmu_step.py``) for the native
+  and the pythonfmu FMU, alternating runs, best of R.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+for _src in (ROOT / "model", ROOT / "fmu_src", ROOT / "benchmarks"):
+    if str(_src) not in sys.path:
+        sys.path.append(str(_src))
+
+from bench_fmu_step import time_steps  # noqa: E402
+from cartilage_contact_fmu.build import build_all  # noqa: E402
+from cartilage_contact_fmu.native_build import fmi_headers_dir  # noqa: E402
+
+
+def c_host_ns_per_step(native_fmu: Path, workdir: Path, steps: int, repeat: int) -> float:
+    """Best ns/step of the C host's timing loop over ``repeat`` runs."""
+    folder = workdir / "native"
+    with zipfile.ZipFile(native_fmu) as zf:
+        zf.extractall(folder)
+        guid = re.search(r'guid="([^"]+)"', zf.read("modelDescription.xml").decode()).group(1)
+    library = next((folder / "binaries").glob("*/CartilageContactNative.*"))
+    host = workdir / "cc_host"
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-O2",
+            f"-I{fmi_headers_dir()}",
+            str(ROOT / "native" / "host" / "cc_host.c"),
+            "-o",
+            str(host),
+            "-ldl",
+        ],
+        check=True,
+    )
+    best = np.inf
+    for _ in range(repeat):
+        out = subprocess.run([str(host), str(library), guid, "bench", str(steps)], capture_output=True, text=True)
+        if out.returncode != 0:
+            raise RuntimeError(f"C host failed: {out.stderr}{out.stdout}")
+        best = min(best, float(out.stdout.split()[0]))
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--c-steps", type=int, default=2_000_000, help="steps per C-host run")
+    parser.add_argument("--steps", type=int, default=20000, help="steps per fmpy run")
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    t = np.arange(args.steps, dtype=float)
+    loads = [float(F) for F in 1500.0 * np.minimum(t / 120.0, 1.0)]  # ramp, then held: a valid history
+    with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
+        tmp = Path(tmp)
+        fmus = build_all(tmp / "fmus")
+        ns = c_host_ns_per_step(fmus["native"], tmp, args.c_steps, args.repeat)
+        t_native = t_python = np.inf
+        for _ in range(args.repeat):  # alternate, so that both see the same machine load
+            t_native = min(t_native, time_steps(fmus["native"], loads, 1))
+            t_python = min(t_python, time_steps(fmus["python"], loads, 1))
+    print(f"C host (dlopen, no Python), {args.c_steps} steps, best of {args.repeat}:")
+    print(f"  native FMU           : {ns:8.1f} ns/step  (target <= 300)")
+    print(f"fmpy FMU2Slave, {args.steps} steps, best of {args.repeat} alternating runs:")
+    print(f"  native FMU           : {t_native * 1e6:8.2f} us/step")
+    print(f"  pythonfmu FMU        : {t_python * 1e6:8.2f} us/step")
+    print(f"  ratio python/native  : {t_python / t_native:8.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
