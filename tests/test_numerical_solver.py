@@ -265,3 +265,32 @@ def test_bad_input_is_named():
     s.step(0.0, 100.0)
     with pytest.raises(ValueError, match="later"):
         s.step(0.0, 100.0)
+
+
+def test_random_rough_gaps_and_cyclic_loads():
+    """Seeded random smooth roughness and noisy cyclic loads (contact zones shrinking and regrowing):
+    the active-set iteration converges and the discrete LCP and equilibrium hold at every step."""
+    rng = np.random.default_rng(4)
+    p = CASES["s<1"]
+    c = p.derived()
+    base = paraboloid_gap(p)
+    grid = grid_for_parameters(c, 8000.0, 48, margin=1.5)
+    for _ in range(3):
+        centres = rng.uniform(-6e-3, 6e-3, (5, 2))
+        amp = rng.uniform(-4e-4, 4e-4, 5)
+        width = rng.uniform(1e-3, 5e-3, 5)
+
+        def gap(x1, x2, centres=centres, amp=amp, width=width):
+            g = base(x1, x2)
+            for (y1, y2), A, w in zip(centres, amp, width, strict=True):
+                g = g + A * np.exp(-((x1 - y1) ** 2 + (x2 - y2) ** 2) / (2 * w * w))
+            return g
+
+        solver = ThinLayerSolver(gap, grid, c.m, c.chi)
+        times = np.linspace(0.0, 3.0 / c.chi, 16)
+        loads = np.maximum(0.0, 1500 * (1 + 0.9 * np.sin(12 * c.chi * times)) + rng.normal(0, 200, times.size))
+        for t, F in zip(times, loads, strict=True):
+            r = solver.step(float(t), float(F))
+            if F > 0:
+                _check_discrete_lcp(solver, r)
+                assert r.complementarity_error < 1e-12

@@ -450,10 +450,13 @@ class StepResult:
     load_error : float
         ``|load_carried - F| / F`` (0 when F = 0 and no pressure).
     complementarity_error : float
-        ``max(|min(P)|, |min(lam)| m, max|P lam| ...)`` relative measure: largest of
-        ``-min(u)/max(u)``, ``-min(lam)/max|Phi - delta0|``, ``max|u lam|/(max u max|lam|)``.
+        Residual of the discrete LCP for the returned field [dimensionless]: the
+        largest of ``-min(u)/max(u)`` (negatives clipped), ``max |lam|`` on the
+        contact set and ``-min(lam)`` off it, both over ``max |Phi - delta0|``.
     iterations : int
         Active-set iterations used.
+    contact_nodes : int
+        Grid nodes in contact (below ~10 the region is under-resolved: refine the grid).
     pressure : ndarray or None
         Nodal pressure field [Pa] (``grid.shape``), when kept.
     """
@@ -468,6 +471,7 @@ class StepResult:
     load_error: float
     complementarity_error: float
     iterations: int
+    contact_nodes: int = 0
     pressure: np.ndarray | None = field(default=None, repr=False)
 
 
@@ -592,10 +596,13 @@ class ThinLayerSolver:
             lscale = max(float(np.abs(base[~S] - delta0).max(initial=0.0)), float(np.abs(base - delta0).max()), 1e-300)
             S_new = (S & (u > -1e-13 * umax)) | (~S & (lam < -1e-13 * lscale))
             if np.array_equal(S_new, S):
+                neg = float(max(-u[idx].min(initial=0.0), 0.0)) / umax  # rounding-size negatives, clipped
                 u[idx] = np.maximum(u[idx], 0.0)
+                lam_all = c * (self.A @ u) + base - delta0  # residual of the returned solution
                 compl = max(
-                    -float(np.minimum(delta0 * W[:, 0] - W[:, 1], 0.0).min(initial=0.0)) / umax,
-                    -float(np.minimum(lam, 0.0).min(initial=0.0)) / lscale,
+                    neg,
+                    float(np.abs(lam_all[idx]).max(initial=0.0)) / lscale,  # equality in contact
+                    float(max(-lam_all[~S].min(initial=0.0), 0.0)) / lscale,  # gap condition outside
                 )
                 return u, float(delta0), it, compl
             key = S_new.tobytes()
@@ -667,6 +674,7 @@ class ThinLayerSolver:
             load_error=err,
             complementarity_error=compl,
             iterations=its,
+            contact_nodes=int(np.count_nonzero(self.P)),
             pressure=P2.copy() if self.keep_fields else None,
         )
 
