@@ -50,6 +50,7 @@ from .parameters import (
     effective_curvatures,
     layer_modulus_m,
 )
+from .pressure_field import PressureField, held_load, ramp_hold_load, ramp_load, step_load
 
 __all__ = [
     "ClosedFormState",
@@ -61,14 +62,19 @@ __all__ = [
     "HistoryState",
     "LoadHistory",
     "ParameterError",
+    "PressureField",
     "aspect_ratio",
     "consolidation_rate_chi",
     "contact_constant_C",
     "contact_state",
     "creep_kernel_G",
     "effective_curvatures",
+    "held_load",
     "layer_modulus_m",
     "operator_K",
     "p0_from_KF",
+    "ramp_hold_load",
+    "ramp_load",
     "semi_axis_a",
+    "step_load",
 ]

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -49,7 +49,7 @@ __all__ = [
 VALIDITY_RTOL = 1e-12
 
 
-@lru_cache(maxsize=None)
+@cache
 def _gauss_legendre(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     t, w = np.polynomial.legendre.leggauss(n)
     return tuple(float(v) for v in t), tuple(float(v) for v in w)
@@ -81,7 +81,7 @@ def creep_kernel_G(x: float, beta: float) -> float:
         t, w = _gauss_legendre(n)
         half = 0.5 * x
         total = 0.0
-        for ti, wi in zip(t, w):
+        for ti, wi in zip(t, w, strict=True):
             v = half * (1.0 + ti)
             total += wi * math.exp(-v) / math.cbrt(Z - beta * v)
         return half * total
@@ -141,10 +141,17 @@ class HistoryState:
     valid: bool = True
 
     def J(self, const: DerivedConstants) -> float:
-        """``J = int_0^t p0 exp(-chi (t - tau)) dtau`` [Pa s] (eq. (8.13));
-        ``nan``-free: returns ``int p0 dtau`` is not tracked, so 0 for chi = 0."""
+        """``J = int_0^t p0 exp(-chi (t - tau)) dtau`` [Pa s] (eq. (8.13)), recovered
+        from the stored centre pressure as ``(p0(K F_end) - P_c)/chi``.
+
+        Raises
+        ------
+        ValueError
+            for chi = 0 (k = 0): J then never enters ``P_c = p0 - chi J`` and is
+            not tracked.
+        """
         if const.chi == 0.0:
-            return 0.0
+            raise ValueError("J is not tracked for chi = 0 (purely elastic layers): P_c = p0")
         return (_p0(self.KF_end, const) - self.p_centre) / const.chi
 
 

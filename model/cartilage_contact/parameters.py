@@ -8,8 +8,10 @@ dot replaced by an underscore (``body1.h`` -> ``body1_h``).  All values are SI.
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,8 +78,16 @@ class ContactParameters:
     body2_k: float = 2.0e-15
     psi: float = 0.0
 
+    def __post_init__(self) -> None:
+        # numpy scalars (float32, int64, ...) are stored as Python floats, so
+        # that every derived constant is computed in double precision
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+                object.__setattr__(self, f.name, float(value))
+
     @classmethod
-    def from_fmi(cls, values: Mapping[str, float]) -> "ContactParameters":
+    def from_fmi(cls, values: Mapping[str, float]) -> ContactParameters:
         """Build from a mapping keyed by FMI names (``"body1.h"``); missing keys
         keep their defaults.  Unknown keys raise :class:`KeyError`."""
         known = {f.name.replace("_", ".", 1) if f.name.startswith("body") else f.name: f.name for f in fields(cls)}
@@ -92,7 +102,7 @@ class ContactParameters:
         """The parameters keyed by their FMI names."""
         return {fmi_name(f.name): getattr(self, f.name) for f in fields(self)}
 
-    def validate(self) -> "ContactParameters":
+    def validate(self) -> ContactParameters:
         """Check every rule of DESIGN.md section 3; return ``self``.
 
         Raises
@@ -103,7 +113,7 @@ class ContactParameters:
         for f in fields(self):
             value = getattr(self, f.name)
             name = fmi_name(f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise ParameterError(name, value, "must be a real number")
             if math.isnan(value):
                 raise ParameterError(name, value, "must not be NaN")
@@ -134,7 +144,7 @@ class ContactParameters:
                     )
         return self
 
-    def derived(self) -> "DerivedConstants":
+    def derived(self) -> DerivedConstants:
         """The derived constants (validates first)."""
         return DerivedConstants.from_parameters(self)
 
@@ -202,7 +212,10 @@ def consolidation_rate_chi(
     not their sum as printed in eq. (1.10).
     """
     m = layer_modulus_m(h1, mu1, h2, mu2)
-    return m * (np.asarray(h1, dtype=float) * np.asarray(k1, dtype=float) + np.asarray(h2, dtype=float) * np.asarray(k2, dtype=float))
+    return m * (
+        np.asarray(h1, dtype=float) * np.asarray(k1, dtype=float)
+        + np.asarray(h2, dtype=float) * np.asarray(k2, dtype=float)
+    )
 
 
 def contact_constant_C(m: ArrayLike, s: ArrayLike, kappa1: ArrayLike, kappa2: ArrayLike) -> np.ndarray:
@@ -257,7 +270,7 @@ class DerivedConstants:
     theta: float = 0.0
 
     @classmethod
-    def from_parameters(cls, p: ContactParameters) -> "DerivedConstants":
+    def from_parameters(cls, p: ContactParameters) -> DerivedConstants:
         p.validate()
         kappa1, kappa2, theta = _principal_curvatures(p)
         s = float(aspect_ratio(kappa1, kappa2))
