@@ -64,7 +64,7 @@ def simulate(fmu_path: Path, load, stop: float, dt: float) -> list[dict]:
         fmu.setReal([vr["F"]], [F])
         values = fmu.getReal([vr[name] for name in OUTPUTS])
         (valid,) = fmu.getBoolean([vr["valid"]])
-        rows.append({"time": t, "F": F, **dict(zip(OUTPUTS, values)), "valid": int(valid)})
+        rows.append({"time": t, "F": F, **dict(zip(OUTPUTS, values, strict=True)), "valid": int(valid)})
         if n < n_steps:
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
     fmu.terminate()

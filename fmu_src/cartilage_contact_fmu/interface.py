@@ -53,6 +53,7 @@ class Variable:
 
 _P = DEFAULT_PARAMETERS
 
+# fmt: off
 VARIABLES: tuple[Variable, ...] = (
     Variable("F", "Real", "input", "continuous", "N", 0.0, "load F(t) pressing the bones together"),
     Variable("delta0", "Real", "output", "continuous", "m", None, "approach of the bones, eq. (2.3Ph)", depends_on_F=True),
@@ -81,6 +82,7 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("psi", "Real", "parameter", "fixed", "rad", _P.psi, "angle from body 1's x1 axis to body 2's x1 axis (0 = aligned)"),
     Variable("theta", "Real", "output", "discrete", "rad", None, "angle from body 1's x1 axis to the a axis of the contact ellipse, in [-pi/4, pi/4]"),
 )
+# fmt: on
 
 VALUE_REFERENCES: dict[str, int] = {v.name: i for i, v in enumerate(VARIABLES)}
 OUTPUT_NAMES: tuple[str, ...] = tuple(v.name for v in VARIABLES if v.causality == "output")
