@@ -95,21 +95,22 @@ def ensure_fmu(kind: str = "python", log: Callable[[str], None] | None = None) -
     path = folder / FMU_FILES[kind]
     if path.is_file():
         return path
-    marker = folder / "built"
+    marker = folder / f"no-{kind}"
     if marker.is_file():
         raise InputError(f"--fmu {kind}: this checkout builds no {kind} FMU (cache {folder})")
-    from cartilage_contact_fmu.build import build_all  # noqa: PLC0415
+    from cartilage_contact_fmu import build  # noqa: PLC0415
 
     if log:
-        log(f"building the FMUs into {folder}")
+        log(f"building the {kind} FMU into {folder}")
     folder.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".build-") as tmp:
-        built = build_all(tmp)
+        # the pythonfmu FMU alone when that is all that is asked (no C compiler needed)
+        built = {"python": build.build_python_fmu(tmp)} if kind == "python" else build.build_all(tmp)
         folder.mkdir(exist_ok=True)
         for fmu in built.values():
             os.replace(fmu, folder / Path(fmu).name)
-        marker.write_text(",".join(sorted(built)) + "\n", encoding="utf-8")
         if kind not in built:
+            marker.write_text(f"build_all gave: {', '.join(built)}\n", encoding="utf-8")
             raise InputError(f"--fmu {kind}: this checkout builds no {kind} FMU (build_all gave: {', '.join(built)})")
     return folder / Path(built[kind]).name
 
