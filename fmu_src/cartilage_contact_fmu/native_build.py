@@ -213,8 +213,7 @@ def _skeleton_description() -> bytes:
 def native_model_description(guid: str) -> bytes:
     """The model description of the native FMU (see the module docstring)."""
     completed = complete_model_description(_skeleton_description(), guid)
-    root = ET.fromstring(completed)
-    root.set("modelName", NATIVE_MODEL_NAME)
+    root = ET.fromstring(completed)  # modelName stays CartilageContact: the same model, another implementation
     cosim = root.find("CoSimulation")
     assert cosim is not None
     cosim.attrib.update(
