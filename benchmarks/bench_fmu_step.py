@@ -105,7 +105,7 @@ def time_steps(fmu: Path, loads: np.ndarray, repeat: int) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=10)
     args = parser.parse_args(argv)
     t = np.arange(args.steps, dtype=float)
     loads = [float(F) for F in 1500.0 * np.minimum(t / 120.0, 1.0)]  # ramp, then held: a valid history
@@ -114,12 +114,12 @@ def main(argv: list[str] | None = None) -> int:
         contact = build_python_fmu(tmp / "contact")
         (tmp / "empty").mkdir()
         empty = build_empty_fmu(tmp / "empty")
-        # interleave so that both see the same machine state
-        t_contact = time_steps(contact, loads, args.repeat)
-        t_empty = time_steps(empty, loads, args.repeat)
-        t_contact = min(t_contact, time_steps(contact, loads, args.repeat))
-        t_empty = min(t_empty, time_steps(empty, loads, args.repeat))
-    print(f"steps per run: {args.steps}, best of {2 * args.repeat} runs")
+        # alternate, so that both see the same machine load; keep the best run of each
+        t_contact = t_empty = np.inf
+        for _ in range(args.repeat):
+            t_contact = min(t_contact, time_steps(contact, loads, 1))
+            t_empty = min(t_empty, time_steps(empty, loads, 1))
+    print(f"steps per run: {args.steps}, best of {args.repeat} alternating runs each")
     print(f"CartilageContact FMU : {t_contact * 1e6:8.2f} us/step")
     print(f"empty pythonfmu FMU  : {t_empty * 1e6:8.2f} us/step")
     print(f"ratio                : {t_contact / t_empty:8.2f}  (target <= 2)")
