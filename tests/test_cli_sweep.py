@@ -209,3 +209,27 @@ def test_zero_permeability_has_no_creep():
         want = state(700.0, constants(p.to_fmi()))
         np.testing.assert_allclose(res.p_max[0], want["p0"], rtol=1e-13, err_msg=f"{load}: p_max = p0 when k = 0")
         np.testing.assert_allclose(res.a[0], want["a"], rtol=1e-13, err_msg=f"{load}: a")
+
+
+def test_ramp_converges_to_load_history_with_fine_held_steps():
+    """A continuous ramp is the limit of held loads: LoadHistory with the ramp sampled at
+    the midpoints of n steps (exact int F) converges to the vectorised ramp, at order 5/3
+    or better (p0 ~ t^(2/3) at the onset limits the midpoint rule)."""
+    p = PRESETS["knee_medial"].parameter_set().params  # chi T1 = 0.675: creep during the ramp
+    sets = {f: np.array([getattr(p, f)]) for f in FIELDS}
+    c = p.derived()
+    F1, T1 = 1200.0, 600.0
+    for T in (300.0, 900.0):
+        want = float(evaluate_at(grid_constants(sets), RampLoad(F1, T1), T).p_max[0])
+        errors = []
+        for n in (200, 400):
+            lh = LoadHistory(c)
+            h = T1 / n
+            for i in range(round(min(T, T1) / h)):
+                lh.step(F1 * (i + 0.5) / n, h)
+            if T > T1:
+                lh.step(F1, T - T1)
+            errors.append(abs(lh.outputs(F1 * min(T, T1) / T1).p_max - want) / want)
+        assert errors[1] < 1e-5, (T, errors)
+        order = np.log2(errors[0] / errors[1])
+        assert 5.0 / 3.0 - 0.05 < order < 2.1, (T, errors, order)
