@@ -154,14 +154,15 @@ static void repr(double v, char *buf) { cc_repr_double(v, buf, 40); }
 /* Helpers                                                                    */
 /* ------------------------------------------------------------------------ */
 
+/* the host's memory functions when it gives both, else the C library's */
 static void *cc_alloc(cc_instance *inst, size_t n) {
-    if (inst && inst->cb.allocateMemory) return inst->cb.allocateMemory(1, n);
+    if (inst && inst->cb.allocateMemory && inst->cb.freeMemory) return inst->cb.allocateMemory(1, n);
     return calloc(1, n);
 }
 
 static void cc_free(cc_instance *inst, void *p) {
     if (!p) return;
-    if (inst && inst->cb.freeMemory) inst->cb.freeMemory(p);
+    if (inst && inst->cb.allocateMemory && inst->cb.freeMemory) inst->cb.freeMemory(p);
     else free(p);
 }
 
@@ -290,7 +291,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                   "fmi2Instantiate: fmuGUID does not match the GUID " CC_GUID " of this binary");
         return NULL;
     }
-    inst = (cc_instance *)(cb.allocateMemory ? cb.allocateMemory(1, sizeof *inst) : calloc(1, sizeof *inst));
+    inst = (cc_instance *)(cb.allocateMemory && cb.freeMemory ? cb.allocateMemory(1, sizeof *inst)
+                                                               : calloc(1, sizeof *inst));
     if (!inst) {
         cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
                   "fmi2Instantiate: out of memory");
