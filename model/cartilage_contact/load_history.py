@@ -28,8 +28,8 @@ A new load applied at ``t_n`` makes ``p0`` jump and ``J`` continuous, so
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -94,8 +94,7 @@ def creep_kernel_G(x: float, beta: float) -> float:
     return float(half * np.sum(f @ _PANEL_W))
 
 
-@dataclass(frozen=True)
-class ContactOutputs:
+class ContactOutputs(NamedTuple):
     """Outputs of the contact law at one instant (SI units).
 
     ``a``, ``b`` [m] semi-axes along x1, x2; ``delta0`` [m] approach;
@@ -113,8 +112,7 @@ class ContactOutputs:
     KF: float
 
 
-@dataclass(frozen=True)
-class HistoryState:
+class HistoryState(NamedTuple):
     """Everything the held-load integrator carries from step to step.
 
     Attributes
@@ -191,34 +189,40 @@ class LoadHistory:
         st = self.state
         return st.p_centre + (_p0(self.KF_now(F), self.const) - _p0(st.KF_end, self.const))
 
+    def _applied(self, F: float) -> tuple[float, float, bool, float]:
+        """(load taken, K F, validity, P_c) with load F applied now: the
+        shared first half of :meth:`outputs` and :meth:`step`."""
+        st = self.state
+        c = self.const
+        load = F if F > 0.0 else 0.0
+        KF = load + c.chi * st.F_int
+        valid = st.valid and KF >= st.KF_applied * (1.0 - VALIDITY_RTOL)
+        p_now = st.p_centre + (_p0(KF, c) - _p0(st.KF_end, c))
+        return load, KF, valid, p_now
+
     def outputs(self, F: float) -> ContactOutputs:
         """Outputs with load F applied now [SI].  ``F <= 0``: no contact."""
-        valid = self.application_is_valid(F)
-        if F <= 0.0:
-            return ContactOutputs(0.0, 0.0, 0.0, 0.0, 0.0, valid, self.KF_now(F))
+        load, KF, valid, p_now = self._applied(F)
+        if load == 0.0:
+            return ContactOutputs(0.0, 0.0, 0.0, 0.0, 0.0, valid, KF)
         c = self.const
-        KF = self.KF_now(F)
         a = math.cbrt(math.sqrt(KF / c.C))
-        a2 = a * a
         b = c.s * a
         return ContactOutputs(
-            a=a,
-            b=b,
-            delta0=c.delta_coef * a2,
-            p_max=max(self.centre_pressure_now(F), 0.0),
-            contact_area=math.pi * a * b,
-            valid=valid,
-            KF=KF,
+            a,
+            b,
+            c.delta_coef * a * a,
+            p_now if p_now > 0.0 else 0.0,
+            math.pi * a * b,
+            valid,
+            KF,
         )
 
     def step(self, F: float, h: float) -> HistoryState:
         """Hold load F [N] for h [s] > 0; return (and keep) the new state."""
         st = self.state
         c = self.const
-        load = max(F, 0.0)
-        Y0 = load + c.chi * st.F_int
-        valid = self.application_is_valid(F)
-        p_start = self.centre_pressure_now(F)
+        load, Y0, valid, p_start = self._applied(F)
         x = c.chi * h
         if x > 0.0 and load > 0.0:
             beta = load / Y0
@@ -226,19 +230,12 @@ class LoadHistory:
         else:
             p_end = math.exp(-x) * p_start
         F_int = st.F_int + load * h
-        self.state = HistoryState(
-            time=st.time + h,
-            F_int=F_int,
-            KF_end=load + c.chi * F_int,
-            p_centre=p_end,
-            KF_applied=Y0,
-            valid=valid,
-        )
+        self.state = HistoryState(st.time + h, F_int, load + c.chi * F_int, p_end, Y0, valid)
         return self.state
 
     def reset(self, time: float = 0.0) -> None:
         """Back to the unloaded state at ``time`` [s]."""
-        self.state = replace(HistoryState(), time=time)
+        self.state = HistoryState(time=time)
 
     def step_linear(self, F0: float, dFdt: float, h: float) -> HistoryState:
         """Let the load vary linearly, ``F(tau) = F0 + dFdt tau`` [N] on
