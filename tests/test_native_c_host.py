@@ -70,7 +70,7 @@ def test_step_load_in_c_host_matches_closed_form(host, native_binary):
     for name in ("a", "b", "delta0", "contact_area"):
         assert_allclose(got[name], expected[name], rtol=1e-13, err_msg=f"C host, step load: {name}")
     p_ref = [centre_pressure(lambda tau: F0 * (1.0 + k["chi"] * tau), ti, k) for ti in t]
-    assert_allclose(got["p_max"], p_ref, rtol=1e-11, err_msg="C host, step load: p_max vs eq. (8.13) by quadrature")
+    assert_allclose(got["p_max"], p_ref, rtol=1e-12, err_msg="C host, step load: p_max vs eq. (8.13) by quadrature")
     assert_allclose(got["F_int"], F0 * t, rtol=1e-15)
     assert np.all(got["valid"] == 1.0)
 

@@ -122,3 +122,40 @@ def test_fast_decrease_within_a_linear_step_is_flagged(fmus):
         assert len(warnings) == 1 and "decreases K F within the step" in warnings[0], inst.messages
     finally:
         inst.free()
+
+
+@pytest.mark.parametrize(
+    "L, Y0, F0, F1",
+    [
+        (1e-6, 0.0, 0.0, 50.0),  # chi L = 7.5e-10, ramp from zero: K F^(-1/3) singular at the start
+        (10.0, 1e-9, 1e-9, 50.0),  # K F starting tiny: near-singular
+        (5e3, 2e3, 1e3, -0.3),  # slow decrease (dF/dt > -chi F)
+        (1e9, 0.0, 0.0, 3.0),  # chi L = 7.5e5: the distant past is forgotten
+        (1e12, 5e5, 10.0, 3.0),  # chi L = 7.5e8
+    ],
+)
+def test_linear_p0_increment_against_mpmath(L, Y0, F0, F1):
+    """The quadrature behind step_linear against 22-digit mpmath quadrature of
+    int_0^L exp(-chi (L - tau)) dp0/dtau dtau, K F = Y0 + c1 tau + c2 tau^2."""
+    mp = pytest.importorskip("mpmath")
+    from cartilage_contact.load_history import linear_p0_increment
+
+    const = ContactParameters().derived()
+    chi = const.chi
+    c1, c2 = F1 + chi * F0, 0.5 * chi * F1
+    mp.mp.dps = 22
+    C, pc, X = mp.mpf(const.C), mp.mpf(const.p0_coef), mp.mpf(chi)
+
+    def integrand(tau):
+        KF = Y0 + c1 * tau + c2 * tau**2
+        return mp.exp(-X * (L - tau)) * pc * mp.mpf(2) / 3 * (KF / C) ** (-mp.mpf(1) / 3) * (c1 + 2 * c2 * tau) / C
+
+    Lm = mp.mpf(L)
+    window = mp.mpf(80) / X  # exp(-80): negligible before L - window
+    if Lm > window:
+        points = [Lm - window + window * k / 40 for k in range(41)]
+    else:  # geometric grading towards tau = 0, where K F may vanish, then panels of chi tau <= 1
+        points = [Lm * mp.mpf(2) ** -k for k in range(45, 0, -1)] + [Lm / 2 + Lm / 2 * k / 16 for k in range(1, 17)]
+        points = [mp.mpf(0)] + points
+    expected = float(mp.quad(integrand, points))
+    assert_allclose(linear_p0_increment(const, Y0, c1, c2, L), expected, rtol=2e-15)
