@@ -168,6 +168,7 @@ def test_bad_input_is_refused_and_logged_without_debug_logging(fmus, action, nee
 
 def test_parameter_messages_are_those_of_the_model_package(fmus):
     cases = [{"body1.h": -0.002}, {"body2.k": -1e-15}, {"body1.R2": 0.0}, {"psi": math.inf}, {"body1.mu_s": 1e16}]
+    cases += [{"body2.k": math.inf}, {"body1.R2": math.nan}, {"body1.R1": math.inf, "body2.R1": math.inf}]
     cases.append({"body1.R1": 0.02, "body2.R1": -0.02, "psi": 0.7})  # misaligned: eigenvalue rule
     for bad in cases:
         try:
@@ -292,3 +293,16 @@ def test_libcosim_runs_native_and_python_side_by_side(fmus):
         values = np.asarray(out[kind])
         for j, name in enumerate(REALS):
             assert_allclose(values[:, j], fmpy_run.end[name], rtol=1e-12, atol=0.0, err_msg=f"libcosim {kind}: {name}")
+
+
+def test_parameters_out_of_floating_point_range_are_refused(fmus):
+    """Beyond the model package's rules: parameters whose derived constants over- or
+    underflow (here h^3 = inf, so m = 0) are refused instead of producing inf/NaN outputs."""
+    inst = FmuInstance(str(fmus["native"]), logging_on=False)
+    try:
+        with pytest.raises(FMICallException) as refused:
+            inst.initialize({"body1.h": 1e110})
+        assert refused.value.status == 3
+        assert any("derived constant m = 0.0 is not a positive finite number" in m for m in inst.messages_with(3))
+    finally:
+        inst.free()
