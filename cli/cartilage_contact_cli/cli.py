@@ -1,7 +1,9 @@
-"""``cartilage-contact``: build, simulate, draw pressure maps, sweep, list presets.
+"""``cartilage-contact``: build, simulate, draw pressure maps, sweep, run the numerical
+solver, list presets.
 
 Exit status: 0 on success, 2 on bad input (nothing is written then), 1 when the FMU
-refuses a step (the rows up to it are written).
+refuses a step (the rows up to it are written) or the numerical solver fails (nothing
+is written).
 """
 
 from __future__ import annotations
@@ -237,6 +239,105 @@ def _label(name: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
+# ----------------------------------------------------------------------------- solve
+
+#: Limits of ``solve``: grid intervals along the longer side, and time steps per run.
+SOLVE_GRID_RANGE = (8, 4096)
+SOLVE_MAX_STEPS = 1_000_000
+
+
+def _grid_intervals(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise InputError(f"--grid = {text!r} is not an integer (grid intervals along the longer side)") from None
+    lo, hi = SOLVE_GRID_RANGE
+    if not lo <= n <= hi:
+        raise InputError(f"--grid = {n} must be between {lo} and {hi} (grid intervals along the longer side)")
+    return n
+
+
+def _gap_grid(spec: str):
+    """``--gap FILE`` -> ``(x1, x2, phi)`` [m], checked as the solver will use it."""
+    from cartilage_contact import solve as engine  # noqa: PLC0415
+    from cartilage_contact.numerical_solver import gap_from_height_grid  # noqa: PLC0415
+
+    try:
+        x1, x2, phi = engine.read_gap(spec)
+        gap_from_height_grid(x1, x2, phi)
+    except ValueError as exc:  # engine.InputError is a ValueError
+        text = str(exc)
+        raise InputError(text if text.startswith("--gap") else f"--gap {spec}: {text}") from None
+    if not (x1[0] < 0.0 < x1[-1] and x2[0] < 0.0 < x2[-1]):
+        raise InputError(f"--gap {spec}: the height grid must contain the origin in its interior")
+    return x1, x2, phi
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from cartilage_contact import solve as engine  # noqa: PLC0415
+    from cartilage_contact.numerical_solver import SolverError  # noqa: PLC0415
+
+    from .inputs import load_parameters, parse_load  # noqa: PLC0415
+
+    pset = load_parameters(args.params)
+    load = parse_load(args.load)
+    stop = _positive("--stop", args.stop)
+    dt = _positive("--dt", args.dt)
+    if dt > stop:
+        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    if stop / dt > SOLVE_MAX_STEPS:
+        raise InputError(f"--stop/--dt = {stop / dt:.6g} time steps: at most {SOLVE_MAX_STEPS:.0e} per run")
+    n = _grid_intervals(args.grid)
+    gap = _gap_grid(args.gap) if args.gap else None
+    csv_path = _out_path("--csv", args.csv)
+    png_path = _out_path("--plot", args.plot, ".png")
+    t0 = _time.perf_counter()
+    try:
+        results, grid = engine.simulate(pset.params, load.force, stop, dt, n, gap)
+    except engine.InputError as exc:
+        raise InputError(str(exc)) from None
+    except SolverError as exc:
+        print(f"cartilage-contact solve: solver failed: {exc}", file=sys.stderr)
+        return 1
+    elapsed = _time.perf_counter() - t0
+    with open(csv_path, "w", newline="", encoding="utf-8") as fh:
+        engine.write_csv(results, fh)
+    if png_path is not None:
+        from .plotting import plot_simulation  # noqa: PLC0415
+
+        cols = {
+            "time": np.array([r.time for r in results]),
+            "F": np.array([r.F for r in results]),
+            "a": np.array([r.geometry.a for r in results]),
+            "b": np.array([r.geometry.b for r in results]),
+            "delta0": np.array([r.delta0 for r in results]),
+            "p_max": np.array([r.p_max for r in results]),
+            "valid": np.ones(len(results), dtype=bool),
+        }
+        gap_text = f"gap {Path(args.gap).name}" if args.gap else "paraboloid gap"
+        title = (
+            f"{pset.source}: {load.describe()}\nnumerical solver, {gap_text}, grid {grid.n1} x {grid.n2}, dt {dt:g} s"
+        )
+        plot_simulation(cols, png_path, title)
+    last = results[-1]
+    loaded = [r for r in results if r.F > 0.0]
+    worst = max((r.load_error for r in loaded), default=0.0)
+    print(
+        f"{len(results)} rows to {csv_path} ({grid.n1} x {grid.n2} grid on {2e3 * grid.L1:.4g} x "
+        f"{2e3 * grid.L2:.4g} mm, {elapsed:.3g} s); at t = {last.time:g} s: a = {last.geometry.a:.6g} m, "
+        f"b = {last.geometry.b:.6g} m, theta = {last.geometry.theta:.4g} rad, p_max = {last.p_max:.6g} Pa; "
+        f"largest load_error {worst:.2g}"
+    )
+    few = min(loaded, key=lambda r: r.contact_nodes, default=None)
+    if few is not None and few.contact_nodes < 10:
+        print(
+            f"cartilage-contact solve: note: only {few.contact_nodes} grid nodes in contact at t = {few.time:g} s; "
+            "the contact region is under-resolved: raise --grid",
+            file=sys.stderr,
+        )
+    return 0
+
+
 # ----------------------------------------------------------------------------- presets
 
 
@@ -260,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cartilage-contact",
         description="Biphasic cartilage contact (Argatov & Mishuris closed form): FMUs, simulations, "
-        "pressure maps, parameter sweeps.  SI units throughout.",
+        "pressure maps, parameter sweeps, a numerical solver.  SI units throughout.",
         epilog="Exit status 2: bad input (nothing written).  See docs/readme_cli.md.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -319,6 +420,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", metavar="OUT", help="figure: p_max curve (one --vary) or heat map (two)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser(
+        "solve",
+        help="numerical solver of the thin-layer model on a grid (any gap, any load history, unloading)",
+        description="Run the numerical thin-layer solver (cartilage_contact.numerical_solver): at each time node "
+        "0, dt, 2 dt, ..., stop (the last step shortened) a contact problem for P >= 0 on a uniform grid, "
+        "equilibrium int P dA = F(t) (eq. (1.14)); the load is linear between nodes and the contact zone may "
+        "shrink.  The grid is sized from the closed-form ellipse of the largest K F (enlarged if the contact "
+        "reaches its border) or, with --gap, is the largest rectangle centred on the origin inside the height "
+        "grid (the radii in P are then unused; the layers still are).  CSV columns: "
+        "time,F,delta0,a,b,theta,p_max,contact_area,load_error (SI; a, b, theta of the ellipse fitted to the "
+        "contact region, load_error the relative equilibrium residual).  Exit status 1: the solver failed "
+        "(nothing written).",
+    )
+    p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
+    p.add_argument("--stop", required=True, type=float, metavar="T", help="stop time [s]")
+    p.add_argument("--dt", required=True, type=float, metavar="H", help="time step [s]")
+    p.add_argument(
+        "--grid",
+        required=True,
+        metavar="N",
+        help=f"grid intervals along the longer side, {SOLVE_GRID_RANGE[0]} to {SOLVE_GRID_RANGE[1]} (square cells)",
+    )
+    p.add_argument(
+        "--gap", metavar="FILE", help="height grid of the gap [m]: .npz with arrays x1, x2, phi, or CSV x1,x2,phi"
+    )
+    p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
+    p.add_argument("--plot", metavar="PNG", help="figure of the load, a, b, delta0, p_max vs time")
+    p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser(
         "presets",
