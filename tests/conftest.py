@@ -2,9 +2,12 @@
 
 ``fmus`` is the dict returned by :func:`cartilage_contact_fmu.build.build_all`
 (kind -> path).  ``fmu`` runs a test once per kind listed in
-:data:`FMU_KINDS`; ``python_fmu`` is the pythonfmu FMU alone (for checks that
-only make sense for it).  Simulation helpers live in ``fmu_runner.py``,
-expected values in ``fmu_reference.py``.
+:data:`FMU_KINDS` (test ids ``[python]``, ``[native]``); a test that also
+takes ``fmu_kind`` gets the kind of that ``fmu``, the key of
+``fmu_runner.DIFFERENCES`` (the documented differences between the FMUs).
+``python_fmu`` is the pythonfmu FMU alone (for checks that only make sense
+for it).  Simulation helpers live in ``fmu_runner.py``, expected values in
+``fmu_reference.py``.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from pathlib import Path
 import pytest
 
 #: FMU kinds the FMU-level tests run against (keys of ``build_all``).
-FMU_KINDS: tuple[str, ...] = ("python",)
+FMU_KINDS: tuple[str, ...] = ("python", "native")
 
 
 @pytest.fixture(scope="session")
@@ -24,11 +27,16 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
     return build_all(tmp_path_factory.mktemp("fmus"))
 
 
-@pytest.fixture(scope="session", params=FMU_KINDS)
-def fmu(request, fmus) -> Path:
-    if request.param not in fmus:
-        pytest.fail(f"build_all did not build the {request.param!r} FMU")
-    return fmus[request.param]
+@pytest.fixture(scope="session", params=FMU_KINDS, ids=FMU_KINDS)
+def fmu_kind(request) -> str:
+    return request.param
+
+
+@pytest.fixture(scope="session")
+def fmu(fmu_kind, fmus) -> Path:
+    if fmu_kind not in fmus:
+        pytest.fail(f"build_all did not build the {fmu_kind!r} FMU")
+    return fmus[fmu_kind]
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,56 @@ from fmpy.fmi2 import (
 
 REAL_OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "theta")
 CALCULATED = ("R1", "R2", "s", "chi", "m")
+#: fmi2Status values.
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class KindDifferences:
+    """What the shared FMU tests expect where the two FMUs deliberately differ
+    (docs/readme_native.md, "Differences between the two FMUs").  Everything
+    else, including the error messages of refused calls and the state left
+    untouched by them, is the same for both kinds."""
+
+    #: ``<CoSimulation modelIdentifier>``
+    model_identifier: str
+    #: the FMI function that refuses a load F = NaN or +-inf
+    non_finite_F_refused_by: str
+    #: status of a refused ``fmi2DoStep``: pythonfmu 0.7.0 maps ``do_step() -> False`` to fmi2Discard
+    refused_step_status: int
+    #: status of other refused calls (``fmi2ExitInitializationMode`` with invalid parameters):
+    #: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal
+    refused_call_status: int
+    #: a refused call puts the instance in the FMI error state (only fmi2Get*, fmi2SetFMUstate,
+    #: fmi2Reset, fmi2FreeInstance allowed); the pythonfmu slave has no error state
+    error_state: bool
+    #: fmi2GetReal allowed in the instantiated state (before fmi2EnterInitializationMode)
+    get_before_initialization: bool
+    #: in initialization mode with invalid parameters, the outputs and calculated parameters
+    #: read as 0 (``False``) or are refused with an error naming the parameter (``True``)
+    derived_refused_while_invalid: bool
+
+
+DIFFERENCES: dict[str, KindDifferences] = {
+    "python": KindDifferences(
+        model_identifier="CartilageContact",
+        non_finite_F_refused_by="fmi2DoStep",
+        refused_step_status=DISCARD,
+        refused_call_status=FATAL,
+        error_state=False,
+        get_before_initialization=True,
+        derived_refused_while_invalid=False,
+    ),
+    "native": KindDifferences(
+        model_identifier="CartilageContactNative",
+        non_finite_F_refused_by="fmi2SetReal",
+        refused_step_status=ERROR,
+        refused_call_status=ERROR,
+        error_state=True,
+        get_before_initialization=False,
+        derived_refused_while_invalid=True,
+    ),
+}
 
 
 @functools.cache
@@ -114,6 +164,14 @@ class FmuInstance:
 
     def messages_with(self, status: int) -> list[str]:
         return [m.message for m in self.messages if m.status == status]
+
+    def recover(self, saved_state, kind: str) -> None:
+        """Carry on after a refused call: a kind with an FMI error state rolls
+        back to ``saved_state`` (``fmi2SetFMUstate``); the pythonfmu slave
+        carries on as it is, so its refusals are checked to leave nothing behind."""
+        if DIFFERENCES[kind].error_state:
+            self.slave.setFMUstate(saved_state)
+        self.slave.freeFMUstate(saved_state)
 
     def free(self) -> None:
         try:

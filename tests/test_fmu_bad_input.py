@@ -1,7 +1,10 @@
 """Bad input through fmpy (DESIGN.md section 3): non-finite loads, invalid
-parameters, tension, leaving the closed form's validity.  Messages are read
-through an fmpy logger callback with logging on (pythonfmu forwards log
-messages only then)."""
+parameters, step sizes <= 0, tension, leaving the closed form's validity.
+Messages are read through an fmpy logger callback with logging on (pythonfmu
+forwards log messages only then).  Where the two FMUs deliberately differ
+(which call refuses, with which status, the FMI error state) the expectation
+comes from ``fmu_runner.DIFFERENCES``; the refusal, the message naming the
+value and the untouched state are checked for both."""
 
 from __future__ import annotations
 
@@ -15,11 +18,10 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmu_reference import constants, held_history, parameters_from_md
-from fmu_runner import FmuInstance, run_held, unpacked
+from fmu_runner import DIFFERENCES, ERROR, WARNING, FmuInstance, run_held, unpacked
 from numpy.testing import assert_allclose
 
 OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
-WARNING, DISCARD, ERROR, FATAL = 1, 2, 3, 4
 _NUMBER = r"[-+]?(?:inf|nan|(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
 
 
@@ -45,20 +47,28 @@ def _all_finite(run) -> bool:
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
-def test_non_finite_load_refused(instance, fmu, bad):
+def test_non_finite_load_refused(instance, fmu, fmu_kind, bad):
+    expect = DIFFERENCES[fmu_kind]
     instance.initialize({})
     run_held(instance, [0.0, 5.0], [600.0, 600.0], 10.0)
-    before = instance.outputs()
-    instance.set_load(bad)
-    after_set = instance.outputs()
-    assert all(math.isfinite(after_set[k]) for k in OUTPUTS), after_set
-    assert after_set == before, "a refused load does not reach the outputs"
+    before, F_int = instance.outputs(), instance.get("F_int")
+    saved = instance.slave.getFMUstate()
     with pytest.raises(FMICallException) as excinfo:
-        instance.do_step(10.0, 5.0)
-    assert excinfo.value.status in (DISCARD, ERROR)
+        instance.set_load(bad)  # the native FMU refuses here
+        after_set = instance.outputs()
+        assert after_set == before, "a refused load does not reach the outputs"
+        instance.do_step(10.0, 5.0)  # the pythonfmu FMU refuses here
+    refused_by = excinfo.value.function
+    assert refused_by == expect.non_finite_F_refused_by
+    status = expect.refused_step_status if refused_by == "fmi2DoStep" else expect.refused_call_status
+    assert excinfo.value.status == status
     errors = instance.messages_with(ERROR)
     assert len(errors) == 1 and mentions(errors[0], "F", bad), errors
+    after = instance.outputs()
+    assert all(math.isfinite(after[k]) for k in OUTPUTS) and after == before, after
+    assert instance.get("F_int") == F_int
     # the history was not touched: carrying on with finite loads is the clean run
+    instance.recover(saved, fmu_kind)
     rest = run_held(instance, [10.0, 15.0], [600.0, 800.0], 20.0)
     md, _ = unpacked(str(fmu))
     ref = held_history([0.0, 5.0, 10.0, 15.0], [600.0, 600.0, 600.0, 800.0], 20.0, parameters_from_md(md, {}))
@@ -80,11 +90,12 @@ def test_non_finite_load_refused(instance, fmu, bad):
     ],
     ids=lambda v: v if isinstance(v, str) else None,
 )
-def test_invalid_parameters_refused_at_initialization(instance, overrides, named):
+def test_invalid_parameters_refused_at_initialization(instance, fmu_kind, overrides, named):
     with pytest.raises(FMICallException) as excinfo:
         instance.initialize(overrides)
-    # fmi2Error, or fmi2Fatal: all pythonfmu 0.7.0 can report from fmi2ExitInitializationMode
-    assert excinfo.value.function == "fmi2ExitInitializationMode" and excinfo.value.status in (ERROR, FATAL)
+    # fmi2Fatal is all pythonfmu 0.7.0 can report from fmi2ExitInitializationMode
+    assert excinfo.value.function == "fmi2ExitInitializationMode"
+    assert excinfo.value.status == DIFFERENCES[fmu_kind].refused_call_status
     errors = instance.messages_with(ERROR)
     assert len(errors) == 1 and named in errors[0], errors
     # fmi2Reset recovers: a valid initialization and step afterwards
@@ -140,18 +151,20 @@ def test_leaving_validity_flags_once(instance, fmu):
     assert _all_finite(run)
 
 
-def test_stop_when_invalid_refuses_the_step(instance):
+def test_stop_when_invalid_refuses_the_step(instance, fmu_kind):
     instance.initialize({"stop_when_invalid": True})
     run_held(instance, [0.0, 10.0], [1000.0, 1000.0], 20.0)
     F_int = instance.get("F_int")
+    saved = instance.slave.getFMUstate()
     instance.set_load(500.0)
     with pytest.raises(FMICallException) as excinfo:
         instance.do_step(20.0, 10.0)
-    assert excinfo.value.status in (DISCARD, ERROR)
+    assert excinfo.value.status == DIFFERENCES[fmu_kind].refused_step_status
     errors = instance.messages_with(ERROR)
     assert len(errors) == 1 and "stop_when_invalid" in errors[0] and mentions(errors[0], "F", 500.0), errors
     assert instance.get("F_int") == F_int, "the refused step did not advance the history"
     # a load that keeps K F from decreasing is accepted again
+    instance.recover(saved, fmu_kind)
     instance.set_load(1000.0)
     instance.do_step(20.0, 10.0)
     assert instance.get("valid") is True and instance.get("F_int") == F_int + 1000.0 * 10.0
@@ -178,21 +191,82 @@ def test_decrease_slower_than_chi_F_stays_valid(instance, fmu, rate, valid):
         assert instance.messages_with(WARNING) == []
 
 
-def test_getters_during_initialization_never_nan(instance):
-    """In initialization mode with an invalid parameter set, every Real reads
-    as a number (0 for the derived values), and the refused exit names it."""
+def _read_all(instance: FmuInstance) -> tuple[dict[str, float], dict[str, int]]:
+    """Every variable's value, or the status of the refused read."""
+    values, refused = {}, {}
+    for v in instance.md.modelVariables:
+        try:
+            values[v.name] = instance.get(v.name)
+        except FMICallException as exc:
+            refused[v.name] = exc.status
+    return values, refused
+
+
+def test_getters_during_initialization_never_nan(instance, fmu_kind):
+    """In initialization mode with an invalid parameter set, no variable reads
+    as NaN: the outputs and calculated parameters read as 0 (pythonfmu) or are
+    refused with an error naming the parameter (native); inputs and parameters
+    read as set.  The exit is refused, and the parameter named."""
     instance.slave.setupExperiment(startTime=0.0)
     instance.slave.enterInitializationMode()
     instance.set("F", 500.0)
-    before = {v.name: instance.get(v.name) for v in instance.md.modelVariables}
+    before, refused = _read_all(instance)
+    assert refused == {}
     assert before["a"] > 0.0 and before["chi"] > 0.0  # defaults are valid: provisional values
     instance.set("body2.h", -1.0)
-    during = {v.name: instance.get(v.name) for v in instance.md.modelVariables}
+    during, refused = _read_all(instance)
     assert all(math.isfinite(float(v)) for v in during.values()), during
-    assert during["a"] == 0.0 and during["chi"] == 0.0
+    assert during["body2.h"] == -1.0 and during["F"] == 500.0 and during["body1.h"] == before["body1.h"]
+    derived = {v.name for v in instance.md.modelVariables if v.causality in ("output", "calculatedParameter")}
+    if DIFFERENCES[fmu_kind].derived_refused_while_invalid:
+        assert refused == dict.fromkeys(derived, ERROR), refused
+        errors = instance.messages_with(ERROR)
+        assert len(errors) == len(derived) and all(mentions(m, "body2.h", -1.0) for m in errors), errors
+    else:
+        assert refused == {}
+        assert all(during[name] == 0.0 for name in derived if name != "valid"), during
+        assert instance.messages_with(ERROR) == []
     with pytest.raises(FMICallException):
         instance.slave.exitInitializationMode()
-    assert any("body2.h" in m for m in instance.messages_with(ERROR))
+    assert any(mentions(m, "body2.h", -1.0) for m in instance.messages_with(ERROR))
+
+
+def test_get_before_initialization(instance, fmu_kind):
+    """fmi2GetReal in the instantiated state: the start values (pythonfmu), or
+    refused by the FMI 2.0 state machine with an error naming the call (native)."""
+    md_start = {v.name: float(v.start) for v in instance.md.modelVariables if v.name in ("F", "body1.h")}
+    if DIFFERENCES[fmu_kind].get_before_initialization:
+        assert {name: instance.get(name) for name in md_start} == md_start
+        assert instance.messages_with(ERROR) == []
+    else:
+        with pytest.raises(FMICallException) as excinfo:
+            instance.get("body1.h")
+        assert excinfo.value.status == ERROR
+        errors = instance.messages_with(ERROR)
+        assert len(errors) == 1 and "fmi2GetReal" in errors[0] and "instantiated" in errors[0], errors
+    instance.slave.reset()  # out of the error state; a normal run afterwards
+    instance.initialize({})
+    run = run_held(instance, [0.0], [500.0], 1.0)
+    assert _all_finite(run) and run.end["a"][0] > 0.0
+
+
+@pytest.mark.parametrize("h", [0.0, -0.0, -2.5, math.nan, math.inf], ids=["0", "-0", "-2.5", "nan", "inf"])
+def test_non_positive_step_size_refused(instance, fmu_kind, h):
+    """FMI 2.0 requires communicationStepSize > 0: both FMUs refuse anything
+    else with the same message, and the history stays where it was."""
+    instance.initialize({})
+    run_held(instance, [0.0], [700.0], 10.0)
+    before, F_int = instance.outputs(), instance.get("F_int")
+    saved = instance.slave.getFMUstate()
+    with pytest.raises(FMICallException) as excinfo:
+        instance.do_step(10.0, h)
+    assert excinfo.value.status == DIFFERENCES[fmu_kind].refused_step_status
+    errors = instance.messages_with(ERROR)
+    assert errors == [f"fmi2DoStep: communication step size {h!r} s is invalid (must be finite and > 0): step refused"]
+    assert instance.outputs() == before and instance.get("F_int") == F_int
+    instance.recover(saved, fmu_kind)
+    instance.do_step(10.0, 10.0)
+    assert instance.get("F_int") == F_int + 700.0 * 10.0
 
 
 CHILD = r"""

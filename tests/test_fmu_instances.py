@@ -69,10 +69,15 @@ def test_reset_then_rerun_reproduces(fmu):
         first = run_held(inst, T, LOADS_A, 400.0)
         inst.slave.reset()
         # fmi2Reset returns to the state after instantiation: default parameters again
+        # (read in initialization mode: the native FMU refuses fmi2GetReal before it)
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.slave.enterInitializationMode()
         defaults = parameters_from_md(md, {})
         assert inst.get("body1.h") == defaults["body1.h"]
         assert inst.get("F_int") == 0.0
-        inst.initialize(overrides)
+        for name, value in overrides.items():
+            inst.set(name, value)
+        inst.slave.exitInitializationMode()
         second = run_held(inst, T, LOADS_A, 400.0)
     finally:
         inst.free()

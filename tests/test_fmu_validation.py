@@ -9,6 +9,7 @@ from xml.etree import ElementTree as ET
 
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from fmu_runner import DIFFERENCES
 
 EXPECTED = {
     # name: (causality, variability, type, unit)
@@ -98,10 +99,10 @@ def test_dependencies_declared(fmu):
     assert initial == set(outputs) | {"R1", "R2", "s", "chi", "m"}
 
 
-def test_cosimulation_flags_and_default_experiment(fmu):
+def test_cosimulation_flags_and_default_experiment(fmu, fmu_kind):
     md = read_model_description(str(fmu))
     cs = md.coSimulation
-    assert cs.modelIdentifier == "CartilageContact"
+    assert cs.modelIdentifier == DIFFERENCES[fmu_kind].model_identifier
     assert cs.needsExecutionTool is False
     assert cs.canGetAndSetFMUstate is True and cs.canSerializeFMUstate is True
     assert cs.canHandleVariableCommunicationStepSize is True

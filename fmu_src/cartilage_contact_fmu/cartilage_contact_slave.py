@@ -12,6 +12,8 @@ Behaviour (DESIGN.md section 3)
   ``LoadHistory.outputs(F)`` for the load set last, so values read after
   ``fmi2SetReal(F)`` and before ``fmi2DoStep`` reflect the new F.
 * ``fmi2DoStep(t, h)`` holds F on ``[t, t + h)``: ``LoadHistory.step(F, h)``.
+  A step size ``h <= 0`` (or not finite) is refused with an error message
+  naming it (FMI 2.0 requires ``communicationStepSize > 0``).
 * NaN/inf F: the step is refused (``fmi2Discard``, the status pythonfmu
   returns for ``do_step() -> False``) with an error message naming the value;
   until a finite load is set the outputs keep the values of the load held
@@ -272,12 +274,16 @@ class CartilageContact(Fmi2Slave):
         if history is None:
             self.log("fmi2DoStep before a successful initialization: step refused", Fmi2Status.error)
             return False
+        if not (math.isfinite(step_size) and step_size > 0.0):  # FMI 2.0: communicationStepSize > 0
+            self.log(
+                f"fmi2DoStep: communication step size {step_size!r} s is invalid (must be finite and > 0): "
+                "step refused",
+                Fmi2Status.error,
+            )
+            return False
         F = self._F
         if not math.isfinite(F):
             self.log(f"load F = {F!r} N at t = {current_time!r} s is not finite: step refused", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size >= 0.0):
-            self.log(f"communication step size {step_size!r} s is invalid: step refused", Fmi2Status.error)
             return False
         state = history.state
         leaves_validity = state.valid and not history.application_is_valid(F)
