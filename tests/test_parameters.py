@@ -92,6 +92,44 @@ def test_concave_and_flat_admissible(radii):
     assert all(math.isfinite(v) and v > 0 for v in (d.s, d.m, d.C, d.p0_coef, d.delta_coef))
 
 
+@pytest.mark.parametrize(
+    ("values", "constant"),
+    [
+        # h^3 underflows to 0 in both layers: m = 1/0
+        ({"body1.h": 1e-110, "body2.h": 1e-110}, "m"),
+        # h^3 overflows: m = 0
+        ({"body1.h": 1e120, "body2.h": 1e120}, "m"),
+        # h^3/(3 mu) overflows through a subnormal modulus: m = 0
+        ({"body1.mu_s": 1e-320, "body2.mu_s": 1e-320}, "m"),
+        # 3 mu overflows: m = inf
+        ({"body1.mu_s": 1e308, "body2.mu_s": 1e308}, "m"),
+        # chi = m h k overflows
+        ({"body1.k": 1e300}, "chi"),
+        # R2/R1 ~ 1e-302: s^3 underflows, C = 0 (a would be infinite)
+        ({"body1.R1": 1e300, "body2.R1": 1e300}, "C"),
+    ],
+)
+def test_derived_constants_out_of_floating_point_range_rejected(values, constant):
+    """Each value passes the single-parameter rules, but the closed form's constants are
+    not representable: derived() refuses them by name instead of returning NaN/inf/0."""
+    p = ContactParameters.from_fmi(DEFAULT_PARAMETERS.to_fmi() | values)
+    p.validate()  # the single-parameter rules hold
+    with pytest.raises(ParameterError) as info:
+        p.derived()
+    assert info.value.name == f"derived constant {constant}", info.value.name
+    assert "floating-point range" in info.value.rule
+    value = info.value.value
+    assert not (math.isfinite(value) and value > 0.0), f"{constant} = {value!r} was representable"
+
+
+def test_one_vanishing_layer_is_representable():
+    """h1^3 underflows alone: the other layer carries everything, m = 3 mu2/h2^3 (eq. (1.10))."""
+    p = ContactParameters(body1_h=1e-110)
+    d = p.derived()
+    assert_allclose(d.m, 3 * p.body2_mu_s / p.body2_h**3, rtol=1e-15, err_msg="m with a vanishing layer 1")
+    assert_allclose(d.chi, d.m * p.body2_h * p.body2_k, rtol=1e-15, err_msg="chi with a vanishing layer 1")
+
+
 def test_zero_permeability_accepted():
     p = _with("body1.k", 0.0)
     p = ContactParameters.from_fmi(p.to_fmi() | {"body2.k": 0.0}).validate()

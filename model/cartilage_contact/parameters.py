@@ -103,7 +103,12 @@ class ContactParameters:
         return {fmi_name(f.name): getattr(self, f.name) for f in fields(self)}
 
     def validate(self) -> ContactParameters:
-        """Check every rule of DESIGN.md section 3; return ``self``.
+        """Check the rules of DESIGN.md section 3 on the parameters; return ``self``.
+
+        For ``psi != 0`` the curvature rule (both eigenvalues of the gap Hessian
+        positive) is checked by :func:`cartilage_contact.misalignment.principal_curvatures`,
+        and that the derived constants are representable (finite, non-zero) by
+        :meth:`derived`: call :meth:`derived` for the complete check.
 
         Raises
         ------
@@ -145,7 +150,16 @@ class ContactParameters:
         return self
 
     def derived(self) -> DerivedConstants:
-        """The derived constants (validates first)."""
+        """The derived constants (validates first; the complete check of the parameters).
+
+        Raises
+        ------
+        ParameterError
+            for a broken rule of :meth:`validate`, a non-positive principal curvature of
+            a misaligned gap, or parameters whose derived constants ``s``, ``m``, ``C``,
+            ``delta_coef``, ``p0_coef`` are not positive finite numbers (or ``chi`` not
+            finite and >= 0) in floating point.
+        """
         return DerivedConstants.from_parameters(self)
 
 
@@ -273,13 +287,28 @@ class DerivedConstants:
     def from_parameters(cls, p: ContactParameters) -> DerivedConstants:
         p.validate()
         kappa1, kappa2, theta = _principal_curvatures(p)
-        s = float(aspect_ratio(kappa1, kappa2))
-        m = float(layer_modulus_m(p.body1_h, p.body1_mu_s, p.body2_h, p.body2_mu_s))
-        chi = float(consolidation_rate_chi(p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k))
-        C = float(contact_constant_C(m, s, kappa1, kappa2))
+        with np.errstate(all="ignore"):  # out-of-range values are refused below, not warned about
+            s = float(aspect_ratio(kappa1, kappa2))
+            m = float(layer_modulus_m(p.body1_h, p.body1_mu_s, p.body2_h, p.body2_mu_s))
+            chi = float(consolidation_rate_chi(p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k))
+            C = float(contact_constant_C(m, s, kappa1, kappa2))
         s2 = s * s
         delta_coef = (kappa1 + s2 * kappa2) / 8.0
         p0_coef = m / 32.0 * s2 / (s2 + 1.0) * (kappa1 + s2 * kappa2)
+        # Parameters that pass validate() may still lie outside the floating-point
+        # range of the closed form (h^3 overflowing, a radius of 1e300 making s^3
+        # underflow, ...): refuse them here rather than return NaN, inf or 0 constants.
+        for name, value in (("s", s), ("m", m), ("C", C), ("delta_coef", delta_coef), ("p0_coef", p0_coef)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ParameterError(
+                    f"derived constant {name}",
+                    value,
+                    "must be a positive finite number (parameters out of floating-point range)",
+                )
+        if not (math.isfinite(chi) and chi >= 0.0):
+            raise ParameterError(
+                "derived constant chi", chi, "must be finite and >= 0 (parameters out of floating-point range)"
+            )
         return cls(
             R1=1.0 / kappa1,
             R2=1.0 / kappa2,
