@@ -17,7 +17,10 @@ Behaviour (DESIGN.md section 3)
 * NaN/inf F: the step is refused (``fmi2Discard``, the status pythonfmu
   returns for ``do_step() -> False``) with an error message naming the value;
   until a finite load is set the outputs keep the values of the load held
-  last.
+  last.  A finite F so large that the outputs overflow (``K F`` or ``a``
+  beyond the floating-point range) makes ``fmi2GetReal``/``fmi2GetBoolean``
+  of the outputs fail with an error naming F (``fmi2Fatal`` from the
+  pythonfmu 0.7.0 wrapper, see below) instead of reporting ``inf``.
 * F < 0: zero contact outputs; one warning per stretch of negative loads.
 * The first step whose load application decreases K F turns ``valid`` false
   with one warning; with ``stop_when_invalid = true`` that step is refused
@@ -233,7 +236,15 @@ class CartilageContact(Fmi2Slave):
             F = self._F
             if not math.isfinite(F):
                 F = self._F_held
-            out = self._out = history.outputs(F)
+            out = history.outputs(F)
+            if not all(map(math.isfinite, (out.a, out.b, out.delta0, out.p_max, out.contact_area))):
+                # a finite F so large that K F = F + chi int F overflows: refuse the read
+                # (get_real/get_boolean turn this into an error naming F), never report inf
+                raise ValueError(
+                    f"the outputs are not finite with F = {F!r} N (K F = {out.KF!r} N): "
+                    "load out of floating-point range"
+                )
+            self._out = out
         return out
 
     def _F_int(self) -> float:
@@ -301,7 +312,8 @@ class CartilageContact(Fmi2Slave):
             history.state = state
             self.log(
                 f"load F = {F!r} N held for {step_size!r} s from t = {current_time!r} s overflows the load "
-                f"history (int F = {new.F_int!r} N.s): step refused",
+                f"history (int F = {new.F_int!r} N.s, K F = {new.KF_end!r} N, P_c = {new.p_centre!r} Pa): "
+                "step refused",
                 Fmi2Status.error,
             )
             return False

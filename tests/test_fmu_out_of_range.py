@@ -1,0 +1,72 @@
+"""Numbers outside the floating-point range of the closed form, through fmpy
+(DESIGN.md section 3: bad input gets a clear error naming the value, never NaN or
+inf).
+
+* Parameters that each pass their own rule but whose derived constants are not
+  representable (h^3 underflowing in both layers, chi overflowing, s^3 underflowing
+  for a radius of 1e300): initialization is refused naming the derived constant.
+* A finite load so large that K F = F + chi int F overflows: reading the outputs is
+  refused naming F, instead of returning inf.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmu_runner import FmuInstance
+
+ERROR, FATAL = 3, 4
+OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
+
+
+def _names_value(message: str, name: str, value: float) -> bool:
+    """``name = <number>`` in the message with that number equal to ``value``."""
+    pattern = rf"(?<![\w.]){re.escape(name)}\s*=\s*([-+]?(?:inf|nan|\d+\.?\d*(?:[eE][-+]?\d+)?))"
+    return any(float(m) == value for m in re.findall(pattern, message, flags=re.IGNORECASE))
+
+
+@pytest.fixture
+def instance(fmu):
+    inst = FmuInstance(str(fmu))
+    yield inst
+    inst.free()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "constant", "value"),
+    [
+        ({"body1.h": 1e-110, "body2.h": 1e-110}, "m", math.inf),  # h^3 = 0 in both layers: m = 1/0
+        ({"body1.mu_s": 1e308, "body2.mu_s": 1e308}, "m", math.inf),  # 3 mu overflows, h^3/(3 mu) = 0
+        ({"body1.k": 1e300, "body2.k": 1e300}, "chi", math.inf),  # m h k overflows
+        ({"body1.R1": 1e300, "body2.R1": 1e300}, "C", 0.0),  # R2/R1 ~ 1e-302: s^3 underflows
+    ],
+    ids=["h-underflow", "mu-overflow", "chi-overflow", "C-underflow"],
+)
+def test_unrepresentable_constants_refused_at_initialization(instance, overrides, constant, value):
+    with pytest.raises(FMICallException) as excinfo:
+        instance.initialize(overrides)
+    assert excinfo.value.function == "fmi2ExitInitializationMode" and excinfo.value.status in (ERROR, FATAL)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and f"derived constant {constant}" in errors[0], errors
+    assert _names_value(errors[0], constant, value), f"{constant} = {value} not named: {errors}"
+
+
+def test_overflowing_outputs_refused_not_inf(instance):
+    """chi = 3.75e6 1/s and int F = 1e300 N s: K F is finite (3.75e306 N) until a load of
+    1.79e308 N is applied, when F + chi int F overflows."""
+    instance.initialize({"body1.k": 1e-5, "body2.k": 1e-5})
+    instance.set_load(1e200)
+    instance.do_step(0.0, 1e100)
+    assert instance.get("F_int") == 1e300
+    before = instance.outputs()
+    assert all(math.isfinite(before[k]) and before[k] > 0.0 for k in OUTPUTS), before
+    instance.set_load(1.79e308)
+    with pytest.raises(FMICallException) as excinfo:
+        instance.outputs()
+    assert excinfo.value.status in (ERROR, FATAL)
+    errors = instance.messages_with(ERROR)
+    assert errors and _names_value(errors[0], "F", 1.79e308), errors
+    assert "floating-point range" in errors[0], errors
