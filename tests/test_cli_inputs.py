@@ -48,6 +48,16 @@ CASES = {
         [*SIM, "--params", "p.toml", *GOOD_L],
         ["line 1, 2", "1/R1", "effective curvature must be positive"],
     ),
+    "derived constant out of range": (
+        {"p.toml": "body1.h = 1e-110\nbody2.h = 1e-110\n"},
+        [*SIM, "--params", "p.toml", *GOOD_L],
+        ["p.toml", "derived constant m = inf", "floating-point range"],
+    ),
+    "misaligned gap closes": (
+        {"p.toml": "psi = 0.3\nbody1.R1 = 0.02\nbody2.R1 = -0.01\n"},
+        [*SIM, "--params", "p.toml", *GOOD_L],
+        ["p.toml", "smaller effective principal curvature (psi != 0) = -50.0", "must be positive"],
+    ),
     "stop_when_invalid not Boolean": (
         {"p.toml": "stop_when_invalid = 1\n"},
         [*SIM, "--params", "p.toml", *GOOD_L],
@@ -100,6 +110,11 @@ CASES = {
         ["simulate", *GOOD_P, *GOOD_L, "--stop", "1", "--dt", "2", "--csv", "out.csv"],
         ["--dt = 2.0 must not exceed --stop = 1.0"],
     ),
+    "too many steps": (
+        {},
+        ["simulate", *GOOD_P, *GOOD_L, "--stop", "1e9", "--dt", "1e-3", "--csv", "out.csv"],
+        ["--stop/--dt = 1e+12 steps", "at most 1e7 steps"],
+    ),
     "missing output folder": (
         {},
         ["simulate", *GOOD_P, *GOOD_L, "--stop", "1", "--dt", "1", "--csv", "no/such/out.csv"],
@@ -136,6 +151,11 @@ CASES = {
         {},
         ["sweep", *GOOD_P, *GOOD_L, "--at", "1", "--vary", "body2.R2=-0.03:-0.01:3", "--csv", "out.csv"],
         ["--vary: at body2.R2 = -0.02", "effective curvature must be positive"],
+    ),
+    "vary out of floating-point range": (
+        {},
+        ["sweep", *GOOD_P, *GOOD_L, "--at", "1", "--vary", "both.h=1e-3:1e-110:3", "--csv", "out.csv"],
+        ["--vary: at both.h = 1e-110", "derived constant m = inf", "floating-point range"],
     ),
     "vary twice": (
         {},

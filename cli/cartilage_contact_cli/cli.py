@@ -86,6 +86,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     dt = _positive("--dt", args.dt)
     if dt > stop:
         raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    if stop / dt > 10_000_000.5:  # before communication_points allocates them
+        raise InputError(f"--stop/--dt = {stop / dt:.6g} steps: at most 1e7 steps per run")
     n = len(communication_points(stop, dt))
     if n > 10_000_001:
         raise InputError(f"--stop/--dt = {n - 1} steps: at most 1e7 steps per run")

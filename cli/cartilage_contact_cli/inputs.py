@@ -150,7 +150,8 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
     ------
     InputError
         Unknown key (with the closest valid name), non-numeric value, or a value that
-        breaks a rule of :meth:`cartilage_contact.ContactParameters.validate`.
+        breaks a rule of :meth:`cartilage_contact.ContactParameters.derived` (the rules
+        of ``validate``, the misaligned curvatures, representable derived constants).
     """
 
     def loc(key: str) -> str:
@@ -179,7 +180,7 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
         kwargs[_FIELD[key]] = number
     params = ContactParameters(**kwargs)
     try:
-        params.validate()
+        params.derived()  # the complete check: validate(), misaligned curvatures, representable constants
     except ParameterError as exc:
         names = [k for k in FMI_PARAMETER_NAMES if k in exc.name]
         lines = [str(_key_line(text, k)) for k in names if text is not None and _key_line(text, k)]

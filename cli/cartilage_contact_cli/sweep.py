@@ -221,6 +221,28 @@ def _format(cols: list[np.ndarray], valid: np.ndarray) -> str:
     return "".join(",".join(row) + "\n" for row in zip(*text_cols, strict=True))
 
 
+def _check_representable(grid: SweepGrid, const, start: int, stop: int) -> None:
+    """Refuse parameter sets whose derived constants leave the floating-point range
+    (as :meth:`cartilage_contact.ContactParameters.derived` does set by set).
+
+    Raises
+    ------
+    InputError
+        Naming the ``--vary`` values of the first such set and the constant.
+    """
+    size = stop - start
+    bad = np.zeros(size, dtype=bool)
+    for name in ("s", "m", "C", "delta_coef", "p0_coef"):
+        v = np.broadcast_to(getattr(const, name), (size,))
+        bad |= ~(np.isfinite(v) & (v > 0.0))
+    chi = np.broadcast_to(const.chi, (size,))
+    bad |= ~(np.isfinite(chi) & (chi >= 0.0))
+    if np.any(bad):
+        index = start + int(np.argmax(bad))
+        grid._raise_for(index)  # the scalar check words the message
+        raise InputError(f"--vary: parameter set {index} gives derived constants out of floating-point range")
+
+
 def run_sweep(
     pset: ParameterSet,
     load: Load,
@@ -260,7 +282,9 @@ def run_sweep(
         for start in range(0, grid.size, CHUNK):
             stop = min(start + CHUNK, grid.size)
             block = grid.block(start, stop)
-            const = grid_constants(block)
+            with np.errstate(all="ignore"):  # out-of-range constants are refused just below
+                const = grid_constants(block)
+            _check_representable(grid, const, start, stop)
             res = evaluate_at(const, load, T)
             for name in keep:
                 kept[name][start:stop] = np.broadcast_to(getattr(res, name), (stop - start,))
