@@ -117,12 +117,11 @@ def test_stop_when_invalid_refuses_the_step(cli, tmp_path):
     np.testing.assert_array_equal(got["valid"], [1, 1, 1, 0])
 
 
-def test_native_fmu_runs_or_is_reported_missing(cli, tmp_path):
+def test_native_fmu_agrees_with_python_fmu(cli, tmp_path):
+    # build_all builds the native FMU (it raises otherwise), so --fmu native must run:
+    # no escape that would pass without comparing anything
     args = ["--params", "knee_medial", "--load", "ramp:800:3", "--stop", "10", "--dt", "1"]
     r = cli("simulate", *args, "--fmu", "native", "--csv", "n.csv")
-    if r.returncode == 2:
-        assert "no native FMU" in r.stderr and not (tmp_path / "n.csv").exists()
-        return
     assert r.returncode == 0, r.stderr
     r = cli("simulate", *args, "--csv", "p.csv")
     assert r.returncode == 0, r.stderr

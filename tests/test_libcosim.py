@@ -11,17 +11,18 @@ outputs read through a last-value observer after each step.
 
 from __future__ import annotations
 
+# libcosimpy is a test dependency (pyproject.toml [test]): a missing install fails
+# here loudly instead of skipping the only second-master check
+import libcosimpy.CosimExecution as libcosim_execution
 import numpy as np
 import pytest
 from fmu_reference import PARAMETER_SETS
 from fmu_runner import simulate_held, unpacked
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimManipulator import CosimManipulator
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
 from numpy.testing import assert_allclose
-
-libcosim_execution = pytest.importorskip("libcosimpy.CosimExecution")
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
-from libcosimpy.CosimManipulator import CosimManipulator  # noqa: E402
-from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
-from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 
 REALS = ("delta0", "a", "b", "p_max", "contact_area", "theta", "F_int")
 H = 5.0  # communication step [s], exact in libcosim's integer nanoseconds

@@ -130,10 +130,23 @@ def test_step_size_independence(x):
     for n in (10, 1000):
         assert_allclose(results[n], results[1], rtol=1e-10, atol=0,
                         err_msg=f"chi T = {x}: {n} steps vs one")  # fmt: skip
-    # and against the step-load closed form: K F = F0 (1 + chi t), P_c = p0(0) + int_0^t e^{-chi(t-tau)} dp0
-    KF = F0 * (1 + x)
-    a = (KF / d.C) ** (1 / 6)
+    # and against the step-load closed form: K F = F0 (1 + chi t) (eq. (8.6)), C as printed
+    # (eq. (2.7Ph)), P_c = K^-1 p0 = p0(0) e^{-x} + int_0^T e^{-chi (T - tau)} dp0/dtau dtau
+    # (eq. (8.7) integrated by parts), with v = chi (T - tau) and p0 of eq. (3.11)
+    s = d.s
+    C = d.m * math.pi / 384 * ((3 * s - s**3) / d.R1 + (3 * s**5 - s**3) / d.R2)
+    p0_coef = d.m / 32 * s**2 / (s**2 + 1) * (1 / d.R1 + s**2 / d.R2)
+    a = (F0 * (1 + x) / C) ** (1 / 6)
+    p0_start = p0_coef * (F0 / C) ** (2 / 3)
+    upper = min(x, 60.0)  # e^-60 of the integrand's scale beyond
+    creep, _ = integrate.quad(
+        lambda v: math.exp(-v) * (1 + x - v) ** (-1 / 3), 0.0, upper, epsabs=0, epsrel=1e-13, limit=200
+    )
+    P_c = p0_start * (math.exp(-x) + (2 / 3) * creep)
     assert_allclose(results[1][0], a, rtol=1e-14, err_msg="a(T), step load")
+    delta0 = (1 / d.R1 + s**2 / d.R2) * a**2 / 8
+    assert_allclose(results[1][1], delta0, rtol=1e-14, err_msg="delta0(T), eq. (2.3Ph)")
+    assert_allclose(results[1][2], P_c, rtol=1e-12, err_msg=f"p_max(T), step load, chi T = {x}")
 
 
 def test_tiny_steps_vs_one_big_step():
