@@ -9,6 +9,7 @@ scipy.integrate.quad.  The creep kernel is checked against mpmath.
 from __future__ import annotations
 
 import math
+import re
 
 import mpmath
 import numpy as np
@@ -259,3 +260,32 @@ def test_validity_exact_boundary():
     h = 0.05 / d.chi
     t = np.arange(100) * h
     assert all(_held_validity(d.chi, 1000.0 * np.exp(-d.chi * t), h))
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda lh: lh.outputs(math.nan), "F = nan"),
+        (lambda lh: lh.outputs(math.inf), "F = inf"),
+        (lambda lh: lh.step(math.nan, 1.0), "F = nan"),
+        (lambda lh: lh.step(-math.inf, 1.0), "F = -inf"),
+        (lambda lh: lh.step(500.0, -1.0), "h = -1.0"),
+        (lambda lh: lh.step(500.0, math.nan), "h = nan"),
+        (lambda lh: lh.step(500.0, math.inf), "h = inf"),
+        (lambda lh: lh.step_linear(500.0, math.nan, 1.0), "dFdt = nan"),
+        (lambda lh: lh.step_linear(math.inf, 1.0, 1.0), "F0 = inf"),
+        (lambda lh: lh.step_linear(500.0, 2.0, -3.0), "h = -3.0"),
+        # finite input whose history overflows (int F = 1e318 N s; K F of the ramp = inf)
+        (lambda lh: lh.step(1e308, 1e10), "floating-point range"),
+        (lambda lh: lh.step_linear(500.0, 1.0, 1e300), "floating-point range"),
+        (lambda lh: lh.step_linear(1e308, 1e308, 1e10), "floating-point range"),
+    ],
+)
+def test_non_finite_input_refused_state_kept(call, match):
+    """Bad input raises naming the value, never a NaN state or a load silently taken as 0."""
+    lh = LoadHistory(PARAMS["default"].derived())
+    lh.step(500.0, 10.0)
+    before = lh.state
+    with pytest.raises(ValueError, match=re.escape(match)):
+        call(lh)
+    assert lh.state == before, "a refused call must not change the state"

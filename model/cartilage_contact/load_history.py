@@ -48,6 +48,8 @@ __all__ = [
 #: (rounding) without the history being declared invalid.
 VALIDITY_RTOL = 1e-12
 
+_INF = math.inf
+
 
 @cache
 def _gauss_legendre(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -165,7 +167,9 @@ class LoadHistory:
 
     Usage: ``outputs(F)`` gives the outputs with load F applied now (direct
     feedthrough); ``step(F, h)`` holds F for h seconds and advances the state.
-    Loads must be finite (checked by the caller); ``F < 0`` is taken as 0.
+    ``F < 0`` is taken as 0 (tension carries no contact).  A load that is not
+    finite, or a step length that is negative or not finite, raises
+    :class:`ValueError` naming it (the state is left as it was).
     """
 
     __slots__ = ("const", "state")
@@ -192,6 +196,8 @@ class LoadHistory:
     def _applied(self, F: float) -> tuple[float, float, bool, float]:
         """(load taken, K F, validity, P_c) with load F applied now: the
         shared first half of :meth:`outputs` and :meth:`step`."""
+        if not -_INF < F < _INF:  # not finite (NaN fails both comparisons)
+            raise ValueError(f"load F = {F!r} N must be finite")
         st = self.state
         c = self.const
         load = F if F > 0.0 else 0.0
@@ -219,7 +225,16 @@ class LoadHistory:
         )
 
     def step(self, F: float, h: float) -> HistoryState:
-        """Hold load F [N] for h [s] > 0; return (and keep) the new state."""
+        """Hold load F [N] for h [s] >= 0; return (and keep) the new state.
+
+        Raises
+        ------
+        ValueError
+            if F is not finite, h is negative or not finite, or the new state would
+            leave the floating-point range (state unchanged).
+        """
+        if not 0.0 <= h < _INF:
+            raise ValueError(f"step length h = {h!r} s must be finite and >= 0")
         st = self.state
         c = self.const
         load, Y0, valid, p_start = self._applied(F)
@@ -230,7 +245,13 @@ class LoadHistory:
         else:
             p_end = math.exp(-x) * p_start
         F_int = st.F_int + load * h
-        self.state = HistoryState(st.time + h, F_int, load + c.chi * F_int, p_end, Y0, valid)
+        KF_end = load + c.chi * F_int
+        if not (KF_end < _INF and p_end < _INF):  # F_int and chi F_int are then finite too
+            raise ValueError(
+                f"load F = {F!r} N held for h = {h!r} s leaves the floating-point range "
+                f"(int F = {F_int!r} N s, K F = {KF_end!r} N, P_c = {p_end!r} Pa)"
+            )
+        self.state = HistoryState(st.time + h, F_int, KF_end, p_end, Y0, valid)
         return self.state
 
     def reset(self, time: float = 0.0) -> None:
@@ -239,7 +260,8 @@ class LoadHistory:
 
     def step_linear(self, F0: float, dFdt: float, h: float) -> HistoryState:
         """Let the load vary linearly, ``F(tau) = F0 + dFdt tau`` [N] on
-        ``[t, t + h)``, h [s] > 0; return (and keep) the new state.
+        ``[t, t + h)``, h [s] >= 0; return (and keep) the new state.  Non-finite
+        F0 or dFdt, or h negative or not finite, raise :class:`ValueError`.
 
         The exact counterpart of :meth:`step` for an FMI master that sets
         first-order input derivatives (FMI 2.0 ``fmi2SetRealInputDerivatives``).
@@ -260,6 +282,10 @@ class LoadHistory:
         next application is compared with K F at the end of this step
         (``KF_applied = KF_end``).
         """
+        if not (math.isfinite(F0) and math.isfinite(dFdt)):
+            raise ValueError(f"load F0 = {F0!r} N and its rate dFdt = {dFdt!r} N/s must be finite")
+        if not 0.0 <= h < math.inf:
+            raise ValueError(f"step length h = {h!r} s must be finite and >= 0")
         if dFdt == 0.0:
             return self.step(F0, h)
         st = self.state
@@ -299,6 +325,11 @@ class LoadHistory:
                 p = math.exp(-chi * L) * p
         F_end = F0 + dFdt * h
         KF_end = max(F_end, 0.0) + chi * F_int
+        if not all(map(math.isfinite, (F_int, KF_end, p))):
+            raise ValueError(
+                f"linear load F0 = {F0!r} N, dFdt = {dFdt!r} N/s over h = {h!r} s leaves the floating-point "
+                f"range (int F = {F_int!r} N s, K F = {KF_end!r} N, P_c = {p!r} Pa)"
+            )
         self.state = HistoryState(
             time=st.time + h,
             F_int=F_int,
@@ -454,6 +485,13 @@ def linear_p0_increment(const: DerivedConstants, Y0: float, c1: float, c2: float
     """
     chi = const.chi
     KF_end = Y0 + L * (c1 + c2 * L)
+    if not all(map(math.isfinite, (Y0, c1, c2, L, KF_end, c1 * L, c2 * L * L, chi * L))):
+        # an overflowing segment would make the roots of K F NaN and the panel
+        # bisection below split to full depth (a hang): refuse it by name
+        raise ValueError(
+            f"linear load segment out of floating-point range: K F = {Y0!r} + {c1!r} tau + {c2!r} tau^2 N "
+            f"over L = {L!r} s (K F at the end = {KF_end!r} N)"
+        )
     if chi == 0.0:
         return _p0(KF_end, const) - _p0(Y0, const)
     seg = _LinearSegment(Y0, c2 * L * L, c1 * L, chi * L, const.C)
