@@ -61,8 +61,10 @@ def test_sweep_rows_equal_one_by_one_step_load(cli, tmp_path):
     got = read_csv(tmp_path / "s.csv")
     assert got["time"].size == 12
     # row order: the first --vary slowest
-    np.testing.assert_allclose(got["body1.h"], np.repeat([1e-3, 2e-3, 3e-3], 4), rtol=1e-15)
-    np.testing.assert_allclose(got["body1.k"], np.tile(np.geomspace(1e-16, 1e-14, 4), 3), rtol=1e-15)
+    np.testing.assert_allclose(got["body1.h"], np.repeat([1e-3, 2e-3, 3e-3], 4), rtol=1e-15, err_msg="body1.h column")
+    np.testing.assert_allclose(
+        got["body1.k"], np.tile(np.geomspace(1e-16, 1e-14, 4), 3), rtol=1e-15, err_msg="body1.k column"
+    )
     np.testing.assert_array_equal(got["body1.k"], got["body2.k"], err_msg="both.k sets both layers")
     for i in range(12):
         row = {k: v[i] for k, v in got.items()}

@@ -82,7 +82,7 @@ def test_integral_of_p_equals_KF(name):
     KF = 1234.5
     st = contact_state(KF, d)
     a, b, p0 = float(st.a), float(st.b), float(st.p0)
-    assert_allclose(b / a, d.s, rtol=1e-15)
+    assert_allclose(b / a, d.s, rtol=1e-15, err_msg=f"{name}: b/a = s")
 
     def p(x2, x1):
         return p0 * max(1 - x1**2 / a**2 - x2**2 / b**2, 0.0) ** 2
@@ -111,7 +111,7 @@ def test_delta0_p0_satisfy_3_61_to_3_63(name):
     assert_allclose(delta0, (1 / d.R1 + s**2 / d.R2) * a**2 / 8, rtol=1e-14, err_msg="eq. (2.3Ph)")
     C_printed = m * math.pi / 384 * ((3 * s - s**3) / d.R1 + (3 * s**5 - s**3) / d.R2)
     assert_allclose(a**6 * C_printed, KF, rtol=1e-13, err_msg="eq. (2.7Phb)")
-    assert_allclose(st.contact_area, math.pi * a * b, rtol=1e-15)
+    assert_allclose(st.contact_area, math.pi * a * b, rtol=1e-15, err_msg="area pi a b")
 
 
 def test_delta0_is_mean_gap_eq_2_3():
@@ -164,11 +164,11 @@ def test_vectorised_over_times_and_parameter_sets():
     kk1, kk2 = np.array([p.body1_k for p in params]), np.array([p.body2_k for p in params])
     m = layer_modulus_m(h1, mu1, h2, mu2)
     chi = consolidation_rate_chi(h1, mu1, kk1, h2, mu2, kk2)
-    assert_allclose(k1, const.kappa1, rtol=1e-15)
-    assert_allclose(s, const.s, rtol=1e-15)
-    assert_allclose(m, const.m, rtol=1e-15)
-    assert_allclose(chi, const.chi, rtol=1e-15)
-    assert_allclose(contact_constant_C(m, s, k1, k2), const.C, rtol=1e-15)
+    assert_allclose(k1, const.kappa1, rtol=1e-15, err_msg="kappa1")
+    assert_allclose(s, const.s, rtol=1e-15, err_msg="s")
+    assert_allclose(m, const.m, rtol=1e-15, err_msg="m")
+    assert_allclose(chi, const.chi, rtol=1e-15, err_msg="chi")
+    assert_allclose(contact_constant_C(m, s, k1, k2), const.C, rtol=1e-15, err_msg="C")
     # broadcasting a (3, 1, 1) block of K F against the parameter axis
     st3 = contact_state(np.ones((3, 1, 1)) * 100.0, const)
     assert st3.a.shape == (3, 1, len(params))

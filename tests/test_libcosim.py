@@ -67,5 +67,5 @@ def test_libcosim_agrees_with_fmpy(fmu, set_name):
         assert_allclose(cosim[name], fmpy_run.end[name], rtol=1e-12, atol=0.0, err_msg=f"libcosim vs fmpy: {name}")
     np.testing.assert_array_equal(cosim["valid"], fmpy_run.end["valid"])
     # int F over the run, as libcosim saw it
-    assert_allclose(cosim["F_int"][-1], np.sum(loads) * H, rtol=1e-12)
+    assert_allclose(cosim["F_int"][-1], np.sum(loads) * H, rtol=1e-12, err_msg="int F over the run")
     assert np.all(cosim["a"][1:] > 0.0)

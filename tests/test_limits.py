@@ -26,14 +26,14 @@ def test_axisymmetric_limit(R):
     p = ContactParameters(body1_R1=2 * R, body1_R2=2 * R, body2_R1=2 * R, body2_R2=2 * R)
     d = p.derived()
     assert d.s == 1.0
-    assert_allclose([d.R1, d.R2], [R, R], rtol=1e-15)
+    assert_allclose([d.R1, d.R2], [R, R], rtol=1e-15, err_msg="effective radii of two spheres 2R")
     KF = np.array([1.0, 250.0, 4000.0])
     st = contact_state(KF, d)
     assert_allclose(st.a**6, 96 * R * KF / (math.pi * d.m), rtol=1e-13, err_msg="a^6 = 96 R K F/(pi m)")
-    assert_allclose(st.b, st.a, rtol=1e-15)
+    assert_allclose(st.b, st.a, rtol=1e-15, err_msg="b = a at s = 1")
     # delta0 = a^2/(4R), p0 = m a^4/(32 R) (eqs. (2.3Ph), (3.11) at s = 1)
-    assert_allclose(st.delta0, st.a**2 / (4 * R), rtol=1e-14)
-    assert_allclose(st.p0, d.m * st.a**4 / (32 * R), rtol=1e-14)
+    assert_allclose(st.delta0, st.a**2 / (4 * R), rtol=1e-14, err_msg="delta0 = a^2/(4R)")
+    assert_allclose(st.p0, d.m * st.a**4 / (32 * R), rtol=1e-14, err_msg="p0 = m a^4/(32 R)")
 
 
 def test_zero_permeability_is_elastic():
@@ -52,7 +52,7 @@ def test_zero_permeability_is_elastic():
     assert_allclose(P_late, elastic, rtol=1e-13, atol=1e-13 * p0, err_msg="k = 0: no creep")
     lh = LoadHistory(d)
     lh.step(F0, 1e9)
-    assert_allclose(lh.outputs(F0).p_max, p0, rtol=1e-14)
+    assert_allclose(lh.outputs(F0).p_max, p0, rtol=1e-14, err_msg="k = 0: p_max = p0 after a long hold")
 
 
 @pytest.mark.parametrize(("h", "mu", "k"), [(2e-3, 0.5e6, 2e-15), (1.5e-3, 0.2e6, 5e-15), (3e-3, 0.8e6, 1e-15)])

@@ -88,7 +88,7 @@ def test_concave_and_flat_admissible(radii):
     k1 = 1.0 / values["body1.R1"] + 1.0 / values["body2.R1"]
     k2 = 1.0 / values["body1.R2"] + 1.0 / values["body2.R2"]
     assert_allclose([d.kappa1, d.kappa2], [k1, k2], rtol=1e-15, err_msg="effective curvatures, eq. (1.1Ph2)")
-    assert_allclose([d.R1, d.R2], [1.0 / k1, 1.0 / k2], rtol=1e-15)
+    assert_allclose([d.R1, d.R2], [1.0 / k1, 1.0 / k2], rtol=1e-15, err_msg="R = 1/kappa")
     assert all(math.isfinite(v) and v > 0 for v in (d.s, d.m, d.C, d.p0_coef, d.delta_coef))
 
 

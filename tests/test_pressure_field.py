@@ -316,7 +316,9 @@ def test_held_centre_equals_load_history():
     # and the field maximum is that value
     mx = field.maximum(float(times[-1]))
     assert mx.at_centre
-    assert_allclose(mx.value, lh.outputs(float(loads[-1])).p_max, rtol=1e-13)
+    assert_allclose(
+        mx.value, lh.outputs(float(loads[-1])).p_max, rtol=1e-13, err_msg="field maximum vs LoadHistory p_max"
+    )
 
 
 def _laplacian(field: PressureField, x1: float, x2: float, t: float, h: float) -> float:
@@ -370,8 +372,10 @@ def test_broadcasting_and_times():
     P = field.pressure(x1, 0.0, t)
     assert P.shape == (5, 3)
     for j, tj in enumerate(t):
-        assert_allclose(P[:, j], field.pressure(x1[:, 0], 0.0, tj), rtol=0, atol=0)
-    assert_allclose(field.centre_pressure(t), P[0], rtol=1e-15)
+        assert_allclose(
+            P[:, j], field.pressure(x1[:, 0], 0.0, tj), rtol=0, atol=0, err_msg=f"broadcast column t = {tj}"
+        )
+    assert_allclose(field.centre_pressure(t), P[0], rtol=1e-15, err_msg="centre_pressure vs P at x = 0")
     # before any load: no contact
     assert np.all(PressureField(CONST, held_load([5.0], [10.0])).pressure(x1, 0.0, 1.0) == 0.0)
 
@@ -392,7 +396,12 @@ def test_refuses_shrinking_contact_zone():
         lambda t: F0 * (1 - math.exp(-0.7 * CHI * t)) / (0.7 * CHI),
     )
     field = PressureField(CONST, slow_case.path)
-    assert_allclose(_polar_integral(field, slow_case, T1), slow_case.F(T1), rtol=1e-10)
+    assert_allclose(
+        _polar_integral(field, slow_case, T1),
+        slow_case.F(T1),
+        rtol=1e-10,
+        err_msg="slow decrease: int P dA = F, eq. (1.14)",
+    )
 
 
 @pytest.mark.parametrize(
@@ -445,7 +454,13 @@ def test_points_just_inside_the_contour(name):
             P = field.profile(np.array([rj, 0.5 * rj]), float(tj))
             p0 = P0_COEF * Aj**2
             assert 0.0 <= P[0] <= 1e-20 * p0, f"{name}, t = {tj}: P = {P[0] / p0:.2e} p0 on the contour"
-            assert_allclose(P[1], _P_ref(case, 0.5 * rj, float(tj)), rtol=0, atol=1e-11 * p0)
+            assert_allclose(
+                P[1],
+                _P_ref(case, 0.5 * rj, float(tj)),
+                rtol=0,
+                atol=1e-11 * p0,
+                err_msg=f"{name}: P at rho/2 vs eq. (8.14)",
+            )
             found += 1
     assert found > 0, "no rounding case in the grid: the test would not test anything"
 
