@@ -11,6 +11,7 @@ inf).
 
 from __future__ import annotations
 
+import json
 import math
 import re
 
@@ -70,3 +71,28 @@ def test_overflowing_outputs_refused_not_inf(instance):
     errors = instance.messages_with(ERROR)
     assert errors and _names_value(errors[0], "F", 1.79e308), errors
     assert "floating-point range" in errors[0], errors
+
+
+def test_fmu_state_with_non_finite_history_refused(python_fmu):
+    """A serialized state (the pythonfmu FMU's JSON) whose history holds NaN is refused
+    naming the field, and the instance keeps its own state."""
+    inst = FmuInstance(str(python_fmu))
+    try:
+        inst.initialize({})
+        inst.set_load(800.0)
+        inst.do_step(0.0, 10.0)
+        state = inst.slave.getFMUstate()
+        blob = inst.slave.serializeFMUstate(state)
+        inst.slave.freeFMUstate(state)
+        decoded = json.loads(blob.decode("utf-8"))
+        decoded["history"]["F_int"] = math.nan
+        bad = inst.slave.deSerializeFMUstate(json.dumps(decoded, allow_nan=True).encode("utf-8"))
+        F_int = inst.get("F_int")
+        with pytest.raises(FMICallException):
+            inst.slave.setFMUstate(bad)
+        inst.slave.freeFMUstate(bad)
+        errors = inst.messages_with(ERROR)
+        assert errors and "history field F_int = nan is not finite" in errors[-1], errors
+        assert inst.get("F_int") == F_int == 8000.0, "a refused state must leave the instance as it was"
+    finally:
+        inst.free()

@@ -362,6 +362,9 @@ class CartilageContact(Fmi2Slave):
             history = None
             if state["initialized"]:
                 fields = {k: float(state["history"][k]) for k in _HISTORY_FIELDS if k != "valid"}
+                for k, value in fields.items():
+                    if not math.isfinite(value):
+                        raise ValueError(f"history field {k} = {value!r} is not finite")
                 fields["valid"] = bool(state["history"]["valid"])
                 const = ContactParameters.from_fmi({name: par[name] for name in _REAL_PARAMETERS}).derived()
                 history = LoadHistory(const, HistoryState(**fields))
