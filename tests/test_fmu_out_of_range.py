@@ -96,3 +96,22 @@ def test_fmu_state_with_non_finite_history_refused(python_fmu):
         assert inst.get("F_int") == F_int == 8000.0, "a refused state must leave the instance as it was"
     finally:
         inst.free()
+
+
+@pytest.mark.parametrize("t", [100.0, 0.0, math.nan], ids=["gap", "repeat", "nan"])
+def test_communication_point_must_continue_the_last_step(instance, t):
+    """fmi2DoStep(t, h) after a step that ended at 10 s: t must be 10 s (FMI 2.0); a gap, a
+    repeat without restoring an FMU state, or NaN is refused naming t, the history kept."""
+    instance.initialize({})
+    instance.set_load(800.0)
+    instance.do_step(0.0, 10.0)
+    F_int = instance.get("F_int")
+    with pytest.raises(FMICallException):
+        instance.do_step(t, 10.0)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1, errors
+    if math.isnan(t):
+        assert "currentCommunicationPoint = nan" in errors[0], errors
+    else:
+        assert _names_value(errors[0], "currentCommunicationPoint", t) and "expected 10.0 s" in errors[0], errors
+    assert instance.get("F_int") == F_int == 8000.0

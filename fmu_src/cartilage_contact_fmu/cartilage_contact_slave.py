@@ -13,7 +13,9 @@ Behaviour (DESIGN.md section 3)
   ``fmi2SetReal(F)`` and before ``fmi2DoStep`` reflect the new F.
 * ``fmi2DoStep(t, h)`` holds F on ``[t, t + h)``: ``LoadHistory.step(F, h)``.
   A step size ``h <= 0`` (or not finite) is refused with an error message
-  naming it (FMI 2.0 requires ``communicationStepSize > 0``).
+  naming it (FMI 2.0 requires ``communicationStepSize > 0``), and so is a
+  ``currentCommunicationPoint`` that is not the end of the last step (to
+  ``1e-9 (1 + |t|)``; after ``fmi2SetFMUstate`` the end of the restored step).
 * NaN/inf F: the step is refused (``fmi2Discard``, the status pythonfmu
   returns for ``do_step() -> False``) with an error message naming the value;
   until a finite load is set the outputs keep the values of the load held
@@ -289,6 +291,14 @@ class CartilageContact(Fmi2Slave):
             self.log(
                 f"fmi2DoStep: communication step size {step_size!r} s is invalid (must be finite and > 0): "
                 "step refused",
+                Fmi2Status.error,
+            )
+            return False
+        expected = history.state.time
+        if not abs(current_time - expected) <= 1e-9 * (1.0 + abs(expected)):  # also refuses a NaN time
+            self.log(
+                f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s, expected {expected!r} s "
+                "(the end of the last step): step refused",
                 Fmi2Status.error,
             )
             return False
