@@ -172,3 +172,10 @@ def test_vectorised_over_times_and_parameter_sets():
     # broadcasting a (3, 1, 1) block of K F against the parameter axis
     st3 = contact_state(np.ones((3, 1, 1)) * 100.0, const)
     assert st3.a.shape == (3, 1, len(params))
+
+
+def test_nan_load_is_refused_not_propagated():
+    """A NaN K F is an upstream error: contact_state refuses it instead of returning NaN."""
+    const = ContactParameters().derived()
+    with pytest.raises(ValueError, match="NaN"):
+        contact_state(np.array([1000.0, np.nan]), const)

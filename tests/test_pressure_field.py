@@ -492,3 +492,11 @@ def test_non_increasing_along_rho(name):
         p0 = P0_COEF * A_t**2
         P = field.profile(np.linspace(0.0, A_t, 2001), t)
         assert np.all(np.diff(P) <= 1e-15 * p0), f"{name}, t = {t}: P increases along rho by {np.diff(P).max():.2e}"
+
+
+def test_callable_load_returning_nan_is_refused():
+    """A callable load that yields NaN is an error, not a zero pressure field."""
+    const = ContactParameters().derived()
+    load = CallableLoad(lambda t: np.full_like(np.asarray(t, dtype=float), np.nan), lambda t: np.asarray(t) * np.nan)
+    with pytest.raises(ValueError, match="not finite"):
+        PressureField(const, load).pressure(0.0, 0.0, 10.0)

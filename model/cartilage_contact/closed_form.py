@@ -36,8 +36,15 @@ def semi_axis_a(KF: ArrayLike, C: ArrayLike) -> np.ndarray:
     """Semi-axis a [m] along x1: ``a^6 = K F / C``, eq. (2.7Phb).
 
     ``K F <= 0`` gives 0 (no contact).
+
+    Raises
+    ------
+    ValueError
+        if any K F is NaN (a NaN load or load integral upstream).
     """
     KF = np.asarray(KF, dtype=float)
+    if np.isnan(KF).any():
+        raise ValueError(f"K F contains NaN ({int(np.isnan(KF).sum())} of {KF.size} values): check the load history")
     return np.cbrt(np.sqrt(np.maximum(KF, 0.0) / np.asarray(C, dtype=float)))
 
 

@@ -474,6 +474,8 @@ class PressureField:
     def _build_tables(self, t: float) -> _Tables | None:
         chi, load = self._chi, self.load
         KF_t = float(load.KF(t, chi))
+        if not math.isfinite(KF_t):
+            raise ValueError(f"K F({t!r} s) = {KF_t!r} N is not finite: the load history gives F or int F = NaN/inf")
         if not KF_t > 0.0:
             return None
         t_on = self._onset(t)
