@@ -15,12 +15,8 @@ import mpmath as mp
 import numpy as np
 import pytest
 from cartilage_contact import ContactParameters, LoadHistory, creep_kernel_G
-from cartilage_contact_cli.closed_form_grid import (
-    creep_kernel_G_vec,
-    evaluate_at,
-    grid_constants,
-    ramp_factor_phi,
-)
+from cartilage_contact.vectorised import creep_kernel_G_vec, grid_constants, ramp_factor_phi
+from cartilage_contact_cli.closed_form_grid import evaluate_at
 from cartilage_contact_cli.inputs import RampLoad, StepLoad, TableLoad
 from cartilage_contact_cli.presets import PRESETS
 from cartilage_contact_cli.sweep import sweep_columns
