@@ -4,10 +4,10 @@
 
 Builds both FMUs (``build_all``) into a temporary folder, then, in one run:
 
-* nanoseconds per step in a Python-free C host (``native/host/cc_host.c``,
-  ``dlopen`` of the binary): a loop in C of ``fmi2SetReal(F)``, ``fmi2DoStep``,
-  ``fmi2GetReal`` of five Real outputs and ``fmi2GetBoolean`` of ``valid``
-  (target <= 300 ns);
+* nanoseconds per step in a Python-free C host (``native/host/cc_host.c`` of the
+  ``cartilage_contact_fmu`` package, ``dlopen`` of the binary): a loop in C of
+  ``fmi2SetReal(F)``, ``fmi2DoStep``, ``fmi2GetReal`` of five Real outputs and
+  ``fmi2GetBoolean`` of ``valid`` (target <= 300 ns);
 * microseconds per step through fmpy's ``FMU2Slave`` (set F, doStep, get the six
   Real outputs and ``valid``; the loop of ``bench_fmu_step.py``) for the native
   and the pythonfmu FMU, alternating runs, best of R.
@@ -32,7 +32,7 @@ for _src in (ROOT / "model", ROOT / "fmu_src", ROOT / "benchmarks"):
 
 from bench_fmu_step import time_steps  # noqa: E402
 from cartilage_contact_fmu.build import build_all  # noqa: E402
-from cartilage_contact_fmu.native_build import fmi_headers_dir  # noqa: E402
+from cartilage_contact_fmu.native_build import fmi_headers_dir, native_source_dir  # noqa: E402
 
 
 def c_host_ns_per_step(native_fmu: Path, workdir: Path, steps: int, repeat: int) -> float:
@@ -49,7 +49,7 @@ def c_host_ns_per_step(native_fmu: Path, workdir: Path, steps: int, repeat: int)
             "-std=c99",
             "-O2",
             f"-I{fmi_headers_dir()}",
-            str(ROOT / "native" / "host" / "cc_host.c"),
+            str(native_source_dir() / "host" / "cc_host.c"),
             "-o",
             str(host),
             "-ldl",

@@ -15,7 +15,7 @@ from native_reference import centre_pressure, constants, geometry
 from numpy.testing import assert_allclose
 
 ROOT = Path(__file__).resolve().parents[1]
-HOST_SOURCE = ROOT / "native" / "host" / "cc_host.c"
+HOST_SOURCE = ROOT / "fmu_src" / "cartilage_contact_fmu" / "native" / "host" / "cc_host.c"
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler cc")
 

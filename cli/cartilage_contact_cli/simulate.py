@@ -64,10 +64,8 @@ def _source_hash() -> str:
     import cartilage_contact_fmu  # noqa: PLC0415
 
     digest = hashlib.sha256()
+    # the C sources of the native FMU are package data of cartilage_contact_fmu (its native/ folder)
     roots = [Path(cartilage_contact.__file__).parent, Path(cartilage_contact_fmu.__file__).parent]
-    native = Path(cartilage_contact_fmu.__file__).resolve().parent.parent.parent / "native"
-    if native.is_dir():
-        roots.append(native)
     for root in roots:
         for path in sorted(root.rglob("*")):
             if (

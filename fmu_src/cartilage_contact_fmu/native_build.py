@@ -1,8 +1,9 @@
 """Build the native CartilageContact FMU (model identifier ``CartilageContactNative``).
 
-:func:`build_native_fmu` compiles the C99 sources of ``native/`` with the system
-C compiler (``cc``) into ``binaries/<platform>/CartilageContactNative.so`` and
-packs a co-simulation FMU that also carries its ``sources/`` (listed in
+:func:`build_native_fmu` compiles the C99 sources of this package's ``native/``
+folder (package data, :func:`native_source_dir`) with the system C compiler
+(``cc``) into ``binaries/<platform>/CartilageContactNative.so`` and packs a
+co-simulation FMU that also carries its ``sources/`` (listed in
 ``<SourceFiles>``), so that FMI tools can compile it for another platform
 (``fmpy compile``).  Nothing else is needed at run time: the binary depends on
 libc and libm only.
@@ -92,12 +93,16 @@ _DESCRIPTION = (
 
 
 def native_source_dir() -> Path:
-    """The ``native/`` folder of the project (C sources)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here.parents[1] / "native", here / "native"):
-        if (candidate / "cc_model.c").is_file():
-            return candidate
-    raise FileNotFoundError("native C sources (native/cc_model.c) not found next to the project")
+    """The ``native/`` folder of this package (C sources, shipped as package data,
+    so that an installed wheel builds the native FMU as an editable install does)."""
+    path = Path(__file__).resolve().parent / "native"
+    missing = [name for name in NATIVE_SOURCES + NATIVE_HEADERS if not (path / name).is_file()]
+    if missing:
+        raise FileNotFoundError(
+            f"native C sources {', '.join(missing)} not found in {path} "
+            "(package data missing from the installation of cartilage_contact_fmu)"
+        )
+    return path
 
 
 def fmi_headers_dir() -> Path:
