@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time as _time
 from pathlib import Path
@@ -472,3 +473,8 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"cartilage-contact {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (`cartilage-contact presets | head`): stop quietly, as cat does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
