@@ -28,6 +28,7 @@ A new load applied at ``t_n`` makes ``p0`` jump and ``J`` continuous, so
 from __future__ import annotations
 
 import math
+import sys
 from functools import cache
 from typing import NamedTuple
 
@@ -389,9 +390,9 @@ class _LinearSegment:
         KF = self.Y0 + sigma * (self.B + self.A * sigma)
         if not KF > 0.0:
             return 0.0
-        return (
-            math.exp(-self.x * rho) * (2.0 / 3.0) * (self.B + 2.0 * self.A * sigma) / (self.C * math.cbrt(KF / self.C))
-        )
+        ratio = KF / self.C  # below the smallest normal float (a load below ~1e-294 N): cube roots apart
+        root = math.cbrt(ratio) if ratio >= sys.float_info.min else math.cbrt(KF) / math.cbrt(self.C)
+        return math.exp(-self.x * rho) * (2.0 / 3.0) * (self.B + 2.0 * self.A * sigma) / (self.C * root)
 
     def roots_far(self, ra: float, rb: float) -> bool:
         m, w = 1.0 - 0.5 * (ra + rb), 0.5 * (rb - ra)
@@ -498,7 +499,13 @@ def linear_p0_increment(const: DerivedConstants, Y0: float, c1: float, c2: float
     kd_end = c1 + 2.0 * c2 * L
     kd_lo = c1 + 2.0 * c2 * (L - 1.0 / chi if L - 1.0 / chi > 0.0 else 0.0)
     kd_end = min(kd_end, kd_lo)
-    V = 40.0 + math.log1p(chi * KF_end / kd_end) if kd_end > 0.0 else 40.0 + math.log1p(seg.x)
+    if kd_end > 0.0:
+        # where the ratio overflows (kd_end tiny) the same number as a sum of logarithms, so that V,
+        # hence the panel count, stays bounded (an infinite V made it chi L / 4: a hang for a long step)
+        ratio = chi * KF_end / kd_end
+        V = 40.0 + (math.log1p(ratio) if ratio < math.inf else math.log(chi) + math.log(KF_end) - math.log(kd_end))
+    else:
+        V = 40.0 + math.log1p(seg.x)
     rho_hi = V / seg.x if seg.x > V else 1.0
     n_panels = max(1, math.ceil(rho_hi * seg.x / _PANEL_WIDTH))
     total = 0.0

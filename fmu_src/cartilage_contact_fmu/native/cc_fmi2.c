@@ -49,6 +49,9 @@ enum {
 #define MASK_SET_PARAMETER (ST_INSTANTIATED | ST_INIT)
 #define MASK_GET (ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
 #define MASK_GET_OUTPUT_DERIVATIVES (ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+/* fmi2Get*Status: stepComplete, stepInProgress, stepFailed, terminated (FMI 2.0 CS state table;
+ * this FMU never enters stepInProgress or stepFailed) */
+#define MASK_STATUS (ST_STEP_COMPLETE | ST_TERMINATED)
 
 /* Everything an FMU state holds: the whole internal state. */
 typedef struct {
@@ -77,10 +80,11 @@ typedef struct {
     char prov_msg[512];
 } cc_instance;
 
-/* Serialized FMU state: magic, format version, payload size, payload. */
+/* Serialized FMU state: magic, format version, payload size, FNV-1a 64-bit checksum of the
+ * payload (two little-endian 32-bit words), payload (the cc_data bytes). */
 static const char cc_state_magic[8] = {'C', 'C', 'N', 'A', 'T', 'I', 'V', 'E'};
-#define CC_STATE_VERSION 1u
-#define CC_STATE_HEADER 16u
+#define CC_STATE_VERSION 2u
+#define CC_STATE_HEADER 24u
 
 /* ------------------------------------------------------------------------ */
 /* Logging                                                                    */
@@ -632,6 +636,46 @@ static unsigned long get_u32(const fmi2Byte *p) {
     return v;
 }
 
+/* FNV-1a, 64 bits, over n bytes */
+static void fnv1a64(const fmi2Byte *p, size_t n, unsigned long *lo, unsigned long *hi) {
+    unsigned long long h = 0xcbf29ce484222325ULL;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= (unsigned char)p[i];
+        h *= 0x100000001b3ULL;
+    }
+    *lo = (unsigned long)(h & 0xffffffffULL);
+    *hi = (unsigned long)((h >> 32) & 0xffffffffULL);
+}
+
+static int is_flag(int v) { return v == 0 || v == 1; }
+
+/* What is wrong with a deserialized state, or NULL: a blob whose checksum matches but whose
+ * content this binary could not have written (machine state, flags, non-finite numbers,
+ * constants that are not those of its parameters) is refused all the same. */
+static const char *state_problem(const cc_data *d) {
+    const cc_history *hs = &d->hist;
+    const int running = d->machine == ST_STEP_COMPLETE || d->machine == ST_TERMINATED;
+    if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
+        return "machine state";
+    if (!(is_flag(d->stop_when_invalid) && is_flag(d->initialized) && is_flag(d->negative_warned) &&
+          is_flag(d->invalid_warned) && is_flag(hs->valid)))
+        return "flags";
+    if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
+    if (!(isfinite(d->F) && isfinite(d->dFdt) && isfinite(d->start_time))) return "load or start time";
+    if (!(isfinite(hs->time) && isfinite(hs->p_centre) && hs->F_int >= 0.0 && hs->F_int <= DBL_MAX &&
+          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_applied >= 0.0 && hs->KF_applied <= DBL_MAX &&
+          hs->p0_end >= 0.0 && hs->p0_end <= DBL_MAX))
+        return "load history";
+    if (d->initialized) {
+        cc_constants c;
+        char msg[512];
+        if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
+        if (hs->p0_end != cc_p0(&c, hs->KF_end)) return "load history";
+    }
+    return NULL;
+}
+
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2SerializeFMUstate");
@@ -644,6 +688,12 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     put_u32(serializedState + 8, CC_STATE_VERSION);
     put_u32(serializedState + 12, (unsigned long)sizeof(cc_data));
     memcpy(serializedState + CC_STATE_HEADER, FMUstate, sizeof(cc_data));
+    {
+        unsigned long lo, hi;
+        fnv1a64(serializedState + CC_STATE_HEADER, sizeof(cc_data), &lo, &hi);
+        put_u32(serializedState + 16, lo);
+        put_u32(serializedState + 20, hi);
+    }
     return fmi2OK;
 }
 
@@ -651,6 +701,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
                                    fmi2FMUstate *FMUstate) {
     cc_instance *inst = (cc_instance *)c;
     cc_data tmp, *dest;
+    const char *problem;
+    unsigned long lo, hi;
     CHECK_STATE(inst, ST_ANY, "fmi2DeSerializeFMUstate");
     if (!serializedState) FAIL(inst, "fmi2DeSerializeFMUstate: argument serializedState is NULL");
     if (!FMUstate) FAIL(inst, "fmi2DeSerializeFMUstate: argument FMUstate is NULL");
@@ -659,10 +711,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         get_u32((const fmi2Byte *)serializedState + 12) != sizeof(cc_data))
         FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
                    "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
+    fnv1a64((const fmi2Byte *)serializedState + CC_STATE_HEADER, sizeof(cc_data), &lo, &hi);
+    if (get_u32((const fmi2Byte *)serializedState + 16) != lo || get_u32((const fmi2Byte *)serializedState + 20) != hi)
+        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
     memcpy(&tmp, serializedState + CC_STATE_HEADER, sizeof tmp);
-    if (!(tmp.machine == ST_INSTANTIATED || tmp.machine == ST_INIT || tmp.machine == ST_STEP_COMPLETE ||
-          tmp.machine == ST_TERMINATED || tmp.machine == ST_ERROR))
-        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (machine state %d)", tmp.machine);
+    if ((problem = state_problem(&tmp)) != NULL)
+        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (%s): refused", problem);
     dest = (cc_data *)*FMUstate;
     if (!dest) {
         dest = (cc_data *)cc_alloc(inst, sizeof *dest);
@@ -721,6 +775,9 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     CHECK_ARRAY(inst, nvr, order, "fmi2GetRealOutputDerivatives", "order[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2GetRealOutputDerivatives", "value[]");
     if (nvr == 0) return fmi2OK;
+    if (!inst->d.initialized)
+        FAIL(inst, "fmi2GetRealOutputDerivatives: not available before fmi2ExitInitializationMode (the instance "
+                   "entered the error state before initialization)");
     cc_output_derivatives(&inst->d.c, &inst->d.hist, inst->d.F, inst->d.dFdt, &dout);
     for (i = 0; i < nvr; i++) {
         if (order[i] != 1)
@@ -764,6 +821,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!(isfinite(h) && h > 0.0)) {
         REPRS();
         FAIL(inst, "fmi2DoStep: communication step size %s s is invalid (must be finite and > 0): step refused", rh);
+    }
+    if (!isfinite(t + h)) {
+        REPRS();
+        FAIL(inst, "fmi2DoStep: the step of %s s from %s s ends beyond the floating-point range: step refused", rh,
+             rt);
     }
     if (fabs(t - d->hist.time) > 1e-9 * (1.0 + fabs(d->hist.time))) {
         char re[40];
@@ -867,14 +929,14 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
     cc_instance *inst = (cc_instance *)c;
     (void)s;
     (void)value;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetStatus");
+    CHECK_STATE(inst, MASK_STATUS, "fmi2GetStatus");
     cc_log(inst, fmi2Discard, "fmi2GetStatus: no asynchronous step: nothing to report");
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     cc_instance *inst = (cc_instance *)c;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetRealStatus");
+    CHECK_STATE(inst, MASK_STATUS, "fmi2GetRealStatus");
     if (!value) FAIL(inst, "fmi2GetRealStatus: argument value is NULL");
     if (s == fmi2LastSuccessfulTime) {
         *value = inst->d.hist.time;
@@ -887,14 +949,14 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     cc_instance *inst = (cc_instance *)c;
     (void)value;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetIntegerStatus");
+    CHECK_STATE(inst, MASK_STATUS, "fmi2GetIntegerStatus");
     cc_log(inst, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not available", (int)s);
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     cc_instance *inst = (cc_instance *)c;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetBooleanStatus");
+    CHECK_STATE(inst, MASK_STATUS, "fmi2GetBooleanStatus");
     if (!value) FAIL(inst, "fmi2GetBooleanStatus: argument value is NULL");
     if (s == fmi2Terminated) {
         *value = fmi2False;
@@ -907,7 +969,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     cc_instance *inst = (cc_instance *)c;
     (void)value;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetStringStatus");
+    CHECK_STATE(inst, MASK_STATUS, "fmi2GetStringStatus");
     cc_log(inst, fmi2Discard, "fmi2GetStringStatus: status kind %d is not available", (int)s);
     return fmi2Discard;
 }

@@ -300,6 +300,7 @@ double cc_creep_kernel_G(double x, double beta) {
     double Z, total = 0.0;
     int i;
     if (x <= 0.0) return 0.0;
+    if (!(x <= DBL_MAX)) return NAN; /* chi h overflowed: the step is refused (and no int conversion of inf) */
     Z = 1.0 + beta * x;
     if (x <= 0.5) {
         const double *t, *w;
@@ -380,8 +381,11 @@ typedef struct {
 /* exp(-x rho) d/dsigma (K F/C)^(2/3), rho = 1 - sigma */
 static double lin_integrand(const lin_ctx *q, double sigma, double rho) {
     const double KF = q->Y0 + sigma * (q->B + q->A * sigma);
+    double ratio;
     if (!(KF > 0.0)) return 0.0;
-    return exp(-q->x * rho) * (2.0 / 3.0) * (q->B + 2.0 * q->A * sigma) / (q->C * cbrt(KF / q->C));
+    ratio = KF / q->C; /* below DBL_MIN (a load below ~1e-294 N): cube roots apart, no underflow to 0 */
+    return exp(-q->x * rho) * (2.0 / 3.0) * (q->B + 2.0 * q->A * sigma) /
+           (q->C * (ratio >= DBL_MIN ? cbrt(ratio) : cbrt(KF) / cbrt(q->C)));
 }
 
 static int is_removable(const lin_ctx *q, int j) {
@@ -495,6 +499,11 @@ static double linear_increment(const cc_constants *c, double Y0, double c1, doub
     double rho_hi, V, kd_end, kd_lo, scale, a_, b_, c_;
     int n_panels, k;
     double total = 0.0;
+    /* an overflowing segment (as linear_p0_increment refuses): NaN, so that the step is refused,
+     * before its NaN roots or an infinite chi L reach the panel count below */
+    if (!(isfinite(Y0) && isfinite(c1) && isfinite(c2) && isfinite(L) && isfinite(KF_end) && isfinite(c1 * L) &&
+          isfinite(c2 * L * L) && isfinite(chi * L)))
+        return NAN;
     if (chi == 0.0) return cc_p0(c, KF_end) - cc_p0(c, Y0);
     q.Y0 = Y0;
     q.A = c2 * L * L;
@@ -505,7 +514,14 @@ static double linear_increment(const cc_constants *c, double Y0, double c1, doub
     kd_end = c1 + 2.0 * c2 * L;
     kd_lo = c1 + 2.0 * c2 * (L - 1.0 / chi > 0.0 ? L - 1.0 / chi : 0.0);
     if (kd_lo < kd_end) kd_end = kd_lo;
-    V = kd_end > 0.0 ? 40.0 + log1p(chi * KF_end / kd_end) : 40.0 + log1p(q.x);
+    if (kd_end > 0.0) {
+        /* log1p of the ratio; where the ratio overflows (kd_end tiny) the same number as a sum of
+         * logarithms, so that V, hence the panel count, stays bounded (below 40 + 3 * 745) */
+        const double ratio = chi * KF_end / kd_end;
+        V = 40.0 + (ratio <= DBL_MAX ? log1p(ratio) : log(chi) + log(KF_end) - log(kd_end));
+    } else {
+        V = 40.0 + log1p(q.x);
+    }
     rho_hi = q.x > V ? V / q.x : 1.0;
     /* roots of KF(sigma), normalised against overflow */
     scale = fabs(q.A);
