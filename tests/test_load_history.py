@@ -289,3 +289,14 @@ def test_non_finite_input_refused_state_kept(call, match):
     with pytest.raises(ValueError, match=re.escape(match)):
         call(lh)
     assert lh.state == before, "a refused call must not change the state"
+
+
+def test_step_whose_chi_h_overflows_is_refused_by_name():
+    """chi h = inf is refused with a ValueError naming it, state unchanged (not an OverflowError)."""
+    const = ContactParameters(body1_k=1e-10, body2_k=1e-10).derived()  # chi ~ 38 1/s
+    history = LoadHistory(const)
+    history.step(1000.0, 1.0)
+    before = history.state
+    with pytest.raises(ValueError, match="overflows"):
+        history.step(1000.0, 1e308)
+    assert history.state == before, "a refused step must leave the state unchanged"

@@ -240,6 +240,8 @@ class LoadHistory:
         c = self.const
         load, Y0, valid, p_start = self._applied(F)
         x = c.chi * h
+        if x == math.inf:
+            raise ValueError(f"chi h = {c.chi!r} 1/s x {h!r} s overflows: split the step")
         if x > 0.0 and load > 0.0:
             beta = load / Y0
             p_end = math.exp(-x) * p_start + _p0(Y0, c) * (2.0 / 3.0) * beta * creep_kernel_G(x, beta)
