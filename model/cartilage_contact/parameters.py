@@ -27,6 +27,8 @@ __all__ = [
     "layer_modulus_m",
     "consolidation_rate_chi",
     "contact_constant_C",
+    "approach_coefficient",
+    "p0_coefficient",
 ]
 
 
@@ -245,6 +247,19 @@ def contact_constant_C(m: ArrayLike, s: ArrayLike, kappa1: ArrayLike, kappa2: Ar
     return math.pi * m * s2 * s * (kappa1 + s2 * kappa2) / (96.0 * (s2 + 1.0))
 
 
+def approach_coefficient(s: ArrayLike, kappa1: ArrayLike, kappa2: ArrayLike) -> np.ndarray:
+    """``delta0 = delta_coef a^2``: ``delta_coef = (kappa1 + s^2 kappa2)/8`` [1/m], eq. (2.3Ph)."""
+    s, kappa1, kappa2 = (np.asarray(v, dtype=float) for v in (s, kappa1, kappa2))
+    return (kappa1 + s * s * kappa2) / 8.0
+
+
+def p0_coefficient(m: ArrayLike, s: ArrayLike, kappa1: ArrayLike, kappa2: ArrayLike) -> np.ndarray:
+    """``p0 = p0_coef a^4``: ``p0_coef = (m/32) s^2/(s^2 + 1) (kappa1 + s^2 kappa2)`` [Pa/m4], eq. (3.11)."""
+    m, s, kappa1, kappa2 = (np.asarray(v, dtype=float) for v in (m, s, kappa1, kappa2))
+    s2 = s * s
+    return m / 32.0 * s2 / (s2 + 1.0) * (kappa1 + s2 * kappa2)
+
+
 @dataclass(frozen=True)
 class DerivedConstants:
     """Constants derived from :class:`ContactParameters` (all SI, scalars).
@@ -292,9 +307,8 @@ class DerivedConstants:
             m = float(layer_modulus_m(p.body1_h, p.body1_mu_s, p.body2_h, p.body2_mu_s))
             chi = float(consolidation_rate_chi(p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k))
             C = float(contact_constant_C(m, s, kappa1, kappa2))
-        s2 = s * s
-        delta_coef = (kappa1 + s2 * kappa2) / 8.0
-        p0_coef = m / 32.0 * s2 / (s2 + 1.0) * (kappa1 + s2 * kappa2)
+            delta_coef = float(approach_coefficient(s, kappa1, kappa2))
+            p0_coef = float(p0_coefficient(m, s, kappa1, kappa2))
         # Parameters that pass validate() may still lie outside the floating-point
         # range of the closed form (h^3 overflowing, a radius of 1e300 making s^3
         # underflow, ...): refuse them here rather than return NaN, inf or 0 constants.

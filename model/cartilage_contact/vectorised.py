@@ -39,11 +39,13 @@ from .load_history import VALIDITY_RTOL, creep_kernel_G
 from .parameters import (
     ContactParameters,
     DerivedConstants,
+    approach_coefficient,
     aspect_ratio,
     consolidation_rate_chi,
     contact_constant_C,
     effective_curvatures,
     layer_modulus_m,
+    p0_coefficient,
 )
 
 __all__ = [
@@ -97,8 +99,6 @@ def grid_constants(values: dict[str, np.ndarray]) -> DerivedConstants:
         v["body1_h"], v["body1_mu_s"], v["body1_k"], v["body2_h"], v["body2_mu_s"], v["body2_k"]
     )
     C = contact_constant_C(m, s, kappa1, kappa2)
-    s2 = s * s
-    curv = kappa1 + s2 * kappa2
     return DerivedConstants(
         R1=1.0 / kappa1,
         R2=1.0 / kappa2,
@@ -108,8 +108,8 @@ def grid_constants(values: dict[str, np.ndarray]) -> DerivedConstants:
         m=m,
         chi=chi,
         C=C,
-        delta_coef=curv / 8.0,
-        p0_coef=m / 32.0 * s2 / (s2 + 1.0) * curv,
+        delta_coef=approach_coefficient(s, kappa1, kappa2),
+        p0_coef=p0_coefficient(m, s, kappa1, kappa2),
         theta=theta,
     )
 
