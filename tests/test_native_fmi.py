@@ -258,7 +258,7 @@ def test_source_fmu_compiles_with_fmpy(fmus, tmp_path):
 def test_libcosim_runs_native_and_python_side_by_side(fmus):
     """OSP libcosim loads both FMUs into one execution (its own worker thread)
     and drives them with the same held load; both agree with the fmpy run."""
-    execution_module = pytest.importorskip("libcosimpy.CosimExecution")
+    import libcosimpy.CosimExecution as execution_module  # a test dependency: fail, don't skip
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver

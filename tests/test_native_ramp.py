@@ -137,7 +137,7 @@ def test_fast_decrease_within_a_linear_step_is_flagged(fmus):
 def test_linear_p0_increment_against_mpmath(L, Y0, F0, F1):
     """The quadrature behind step_linear against 22-digit mpmath quadrature of
     int_0^L exp(-chi (L - tau)) dp0/dtau dtau, K F = Y0 + c1 tau + c2 tau^2."""
-    mp = pytest.importorskip("mpmath")
+    import mpmath as mp  # a test dependency: fail, don't skip
     from cartilage_contact.load_history import linear_p0_increment
 
     const = ContactParameters().derived()
