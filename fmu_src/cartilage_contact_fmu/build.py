@@ -21,7 +21,6 @@ in ``binaries/``) without the project installed.
 
 from __future__ import annotations
 
-import hashlib
 import shutil
 import sys
 import tempfile
@@ -31,6 +30,7 @@ from pathlib import Path
 
 import cartilage_contact
 
+from .fmu_archive import content_guid, write_fmu_zip
 from .interface import MODEL_NAME
 from .model_description import complete_model_description
 
@@ -44,7 +44,6 @@ SLAVE_MODULE = "cartilage_contact_slave"
 FMU_FILENAME = f"{MODEL_NAME}.fmu"
 #: Files of this package that the FMU needs (the slave imports the interface).
 _FMU_PACKAGE_FILES = ("__init__.py", "interface.py")
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _GUID_NAMESPACE = uuid.UUID("6f1c9c1e-5b7a-4f43-9c4e-2d6a3b1f0c11")
 
 
@@ -86,26 +85,6 @@ def _pythonfmu_build(script: Path, dest: Path) -> Path:
             sys.modules[SLAVE_MODULE] = saved_module
 
 
-def _content_guid(entries: dict[str, bytes], description_without_guid: bytes) -> str:
-    digest = hashlib.sha256()
-    for name in sorted(entries):
-        digest.update(name.encode() + b"\0" + hashlib.sha256(entries[name]).digest())
-    digest.update(b"modelDescription.xml\0" + hashlib.sha256(description_without_guid).digest())
-    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
-
-
-def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
-    tmp = path.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in ["modelDescription.xml"] + sorted(n for n in entries if n != "modelDescription.xml"):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            mode = 0o755 if name.startswith("binaries/") else 0o644
-            info.external_attr = (0o100000 | mode) << 16
-            zf.writestr(info, entries[name])
-    tmp.replace(path)
-
-
 def build_python_fmu(outdir: str | Path) -> Path:
     """Build the pythonfmu FMU into ``outdir``.
 
@@ -129,10 +108,10 @@ def build_python_fmu(outdir: str | Path) -> Path:
     entries = {n: d for n, d in entries.items() if "__pycache__" not in n and not n.endswith(".pyc")}
     raw_description = entries.pop("modelDescription.xml")
     placeholder = "{00000000-0000-0000-0000-000000000000}"
-    guid = _content_guid(entries, complete_model_description(raw_description, placeholder))
+    guid = content_guid(_GUID_NAMESPACE, entries, complete_model_description(raw_description, placeholder))
     entries["modelDescription.xml"] = complete_model_description(raw_description, guid)
     dest = outdir / FMU_FILENAME
-    _write_zip(dest, entries)
+    write_fmu_zip(dest, entries)
     return dest
 
 

@@ -28,7 +28,6 @@ The build is reproducible: same sources and compiler, byte-identical FMU.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 import shutil
@@ -36,11 +35,11 @@ import subprocess
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from .fmu_archive import content_guid, write_fmu_zip
 from .interface import MODEL_NAME, NATIVE_MODEL_NAME, VARIABLES
 from .model_description import complete_model_description
 
@@ -75,7 +74,6 @@ CFLAGS = (
     "-Wextra",
     "-Wpedantic",
 )
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _GUID_NAMESPACE = uuid.UUID("2b9e41a4-6c0d-4d8e-a3f1-7e5c0b9d2a61")
 _GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 _LOG_CATEGORIES = (
@@ -298,26 +296,6 @@ def _platform() -> tuple[str, str]:
     return fmpy.platform, fmpy.sharedLibraryExtension
 
 
-def _guid(sources: dict[str, bytes], description: bytes) -> str:
-    digest = hashlib.sha256()
-    for name in sorted(sources):
-        digest.update(name.encode() + b"\0" + hashlib.sha256(sources[name]).digest())
-    digest.update(b"modelDescription.xml\0" + hashlib.sha256(description).digest())
-    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
-
-
-def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
-    tmp = path.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in ["modelDescription.xml"] + sorted(n for n in entries if n != "modelDescription.xml"):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            mode = 0o755 if name.startswith("binaries/") else 0o644
-            info.external_attr = (0o100000 | mode) << 16
-            zf.writestr(info, entries[name])
-    tmp.replace(path)
-
-
 def build_native_fmu(outdir: str | Path, cc: str | None = None) -> Path:
     """Build the native FMU into ``outdir``.
 
@@ -344,12 +322,12 @@ def build_native_fmu(outdir: str | Path, cc: str | None = None) -> Path:
             shutil.copyfile(src / name, sources_dir / name)
         write_generated_headers(sources_dir, _GUID_PLACEHOLDER)
         provisional = {f"sources/{p.name}": p.read_bytes() for p in sorted(sources_dir.iterdir())}
-        guid = _guid(provisional, native_model_description(_GUID_PLACEHOLDER))
+        guid = content_guid(_GUID_NAMESPACE, provisional, native_model_description(_GUID_PLACEHOLDER))
         write_generated_headers(sources_dir, guid)
         library = compile_native_library(sources_dir, Path(tmp) / f"{NATIVE_MODEL_NAME}{extension}", cc=cc)
         entries = {f"sources/{p.name}": p.read_bytes() for p in sorted(sources_dir.iterdir())}
         entries[f"binaries/{platform}/{NATIVE_MODEL_NAME}{extension}"] = library.read_bytes()
     entries["modelDescription.xml"] = native_model_description(guid)
     dest = outdir / NATIVE_FMU_FILENAME
-    _write_zip(dest, entries)
+    write_fmu_zip(dest, entries)
     return dest
