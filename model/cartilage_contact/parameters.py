@@ -303,26 +303,50 @@ class DerivedConstants:
         p.validate()
         kappa1, kappa2, theta = _principal_curvatures(p)
         with np.errstate(all="ignore"):  # out-of-range values are refused below, not warned about
-            s = float(aspect_ratio(kappa1, kappa2))
-            m = float(layer_modulus_m(p.body1_h, p.body1_mu_s, p.body2_h, p.body2_mu_s))
-            chi = float(consolidation_rate_chi(p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k))
-            C = float(contact_constant_C(m, s, kappa1, kappa2))
-            delta_coef = float(approach_coefficient(s, kappa1, kappa2))
-            p0_coef = float(p0_coefficient(m, s, kappa1, kappa2))
+            arrays = cls.from_curvatures(
+                kappa1, kappa2, theta, p.body1_h, p.body1_mu_s, p.body1_k, p.body2_h, p.body2_mu_s, p.body2_k
+            )
+        const = cls(**{f.name: float(getattr(arrays, f.name)) for f in fields(cls)})
         # Parameters that pass validate() may still lie outside the floating-point
         # range of the closed form (h^3 overflowing, a radius of 1e300 making s^3
         # underflow, ...): refuse them here rather than return NaN, inf or 0 constants.
-        for name, value in (("s", s), ("m", m), ("C", C), ("delta_coef", delta_coef), ("p0_coef", p0_coef)):
+        for name in ("s", "m", "C", "delta_coef", "p0_coef"):
+            value = getattr(const, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ParameterError(
                     f"derived constant {name}",
                     value,
                     "must be a positive finite number (parameters out of floating-point range)",
                 )
-        if not (math.isfinite(chi) and chi >= 0.0):
+        if not (math.isfinite(const.chi) and const.chi >= 0.0):
             raise ParameterError(
-                "derived constant chi", chi, "must be finite and >= 0 (parameters out of floating-point range)"
+                "derived constant chi", const.chi, "must be finite and >= 0 (parameters out of floating-point range)"
             )
+        return const
+
+    @classmethod
+    def from_curvatures(
+        cls,
+        kappa1: ArrayLike,
+        kappa2: ArrayLike,
+        theta: ArrayLike,
+        h1: ArrayLike,
+        mu1: ArrayLike,
+        k1: ArrayLike,
+        h2: ArrayLike,
+        mu2: ArrayLike,
+        k2: ArrayLike,
+    ) -> DerivedConstants:
+        """The constants from the principal curvatures [1/m] and the layers (h [m],
+        mu_s [Pa], k [m4/(N s)]), eqs. (3.9), (1.10), (2.7Phb), (2.3Ph), (3.11).
+
+        Vectorised: array arguments give array fields (one parameter set per
+        element).  No checks: :meth:`from_parameters` validates and refuses
+        out-of-range results.
+        """
+        kappa1, kappa2, theta = (np.asarray(v, dtype=float) for v in (kappa1, kappa2, theta))
+        s = aspect_ratio(kappa1, kappa2)
+        m = layer_modulus_m(h1, mu1, h2, mu2)
         return cls(
             R1=1.0 / kappa1,
             R2=1.0 / kappa2,
@@ -330,10 +354,10 @@ class DerivedConstants:
             kappa2=kappa2,
             s=s,
             m=m,
-            chi=chi,
-            C=C,
-            delta_coef=delta_coef,
-            p0_coef=p0_coef,
+            chi=consolidation_rate_chi(h1, mu1, k1, h2, mu2, k2),
+            C=contact_constant_C(m, s, kappa1, kappa2),
+            delta_coef=approach_coefficient(s, kappa1, kappa2),
+            p0_coef=p0_coefficient(m, s, kappa1, kappa2),
             theta=theta,
         )
 

@@ -39,13 +39,7 @@ from .load_history import VALIDITY_RTOL, creep_kernel_G
 from .parameters import (
     ContactParameters,
     DerivedConstants,
-    approach_coefficient,
-    aspect_ratio,
-    consolidation_rate_chi,
-    contact_constant_C,
     effective_curvatures,
-    layer_modulus_m,
-    p0_coefficient,
 )
 
 __all__ = [
@@ -93,24 +87,16 @@ def grid_constants(values: dict[str, np.ndarray]) -> DerivedConstants:
     else:
         kappa1, kappa2 = effective_curvatures(v["body1_R1"], v["body1_R2"], v["body2_R1"], v["body2_R2"])
         theta = np.zeros_like(kappa1)
-    s = aspect_ratio(kappa1, kappa2)
-    m = layer_modulus_m(v["body1_h"], v["body1_mu_s"], v["body2_h"], v["body2_mu_s"])
-    chi = consolidation_rate_chi(
-        v["body1_h"], v["body1_mu_s"], v["body1_k"], v["body2_h"], v["body2_mu_s"], v["body2_k"]
-    )
-    C = contact_constant_C(m, s, kappa1, kappa2)
-    return DerivedConstants(
-        R1=1.0 / kappa1,
-        R2=1.0 / kappa2,
-        kappa1=kappa1,
-        kappa2=kappa2,
-        s=s,
-        m=m,
-        chi=chi,
-        C=C,
-        delta_coef=approach_coefficient(s, kappa1, kappa2),
-        p0_coef=p0_coefficient(m, s, kappa1, kappa2),
-        theta=theta,
+    return DerivedConstants.from_curvatures(
+        kappa1,
+        kappa2,
+        theta,
+        v["body1_h"],
+        v["body1_mu_s"],
+        v["body1_k"],
+        v["body2_h"],
+        v["body2_mu_s"],
+        v["body2_k"],
     )
 
 
