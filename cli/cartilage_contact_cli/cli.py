@@ -32,6 +32,15 @@ def _positive(name: str, value: float, allow_zero: bool = False) -> float:
     return value
 
 
+def _stop_and_dt(args: argparse.Namespace) -> tuple[float, float]:
+    """``--stop`` and ``--dt`` [s]: both finite and > 0, ``dt <= stop``."""
+    stop = _positive("--stop", args.stop)
+    dt = _positive("--dt", args.dt)
+    if dt > stop:
+        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    return stop, dt
+
+
 def _out_path(option: str, value: str | None, suffix: str | None = None) -> Path | None:
     if value is None:
         return None
@@ -83,10 +92,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     pset = load_parameters(args.params)
     load = parse_load(args.load)
-    stop = _positive("--stop", args.stop)
-    dt = _positive("--dt", args.dt)
-    if dt > stop:
-        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    stop, dt = _stop_and_dt(args)
     if stop / dt > 10_000_000.5:  # before communication_points allocates them
         raise InputError(f"--stop/--dt = {stop / dt:.6g} steps: at most 1e7 steps per run")
     n = len(communication_points(stop, dt))
@@ -284,10 +290,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
     pset = load_parameters(args.params)
     load = parse_load(args.load)
-    stop = _positive("--stop", args.stop)
-    dt = _positive("--dt", args.dt)
-    if dt > stop:
-        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+    stop, dt = _stop_and_dt(args)
     if stop / dt > SOLVE_MAX_STEPS:
         raise InputError(f"--stop/--dt = {stop / dt:.6g} time steps: at most {SOLVE_MAX_STEPS:.0e} per run")
     n = _grid_intervals(args.grid)
