@@ -7,7 +7,9 @@ Builds both FMUs (``build_all``) into a temporary folder, then, in one run:
 * nanoseconds per step in a Python-free C host (``native/host/cc_host.c`` of the
   ``cartilage_contact_fmu`` package, ``dlopen`` of the binary): a loop in C of
   ``fmi2SetReal(F)``, ``fmi2DoStep``, ``fmi2GetReal`` of five Real outputs and
-  ``fmi2GetBoolean`` of ``valid`` (target <= 300 ns);
+  ``fmi2GetBoolean`` of ``valid``, default mode (the history field runs from the first
+  load on, so that it is there when the zone first shrinks; ``bench_unloading.py``
+  has the closed-form-only cost and the gait record);
 * microseconds per step through fmpy's ``FMU2Slave`` (set F, doStep, get the six
   Real outputs and ``valid``; the loop of ``bench_fmu_step.py``) for the native
   and the pythonfmu FMU, alternating runs, best of R.
@@ -67,7 +69,7 @@ def c_host_ns_per_step(native_fmu: Path, workdir: Path, steps: int, repeat: int)
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--c-steps", type=int, default=2_000_000, help="steps per C-host run")
+    parser.add_argument("--c-steps", type=int, default=200_000, help="steps per C-host run")
     parser.add_argument("--steps", type=int, default=20000, help="steps per fmpy run")
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             t_native = min(t_native, time_steps(fmus["native"], loads, 1))
             t_python = min(t_python, time_steps(fmus["python"], loads, 1))
     print(f"C host (dlopen, no Python), {args.c_steps} steps, best of {args.repeat}:")
-    print(f"  native FMU           : {ns:8.1f} ns/step  (target <= 300)")
+    print(f"  native FMU           : {ns:8.1f} ns/step  (default mode, history_nodes 256)")
     print(f"fmpy FMU2Slave, {args.steps} steps, best of {args.repeat} alternating runs:")
     print(f"  native FMU           : {t_native * 1e6:8.2f} us/step")
     print(f"  pythonfmu FMU        : {t_python * 1e6:8.2f} us/step")

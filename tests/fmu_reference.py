@@ -2,7 +2,7 @@
 
 Written for the tests, independently of :mod:`cartilage_contact`: the
 constants from eqs. (1.1Ph2), (1.10) (with chi = m (h1 k1 + h2 k2),
-DESIGN.md), (3.9) and the *printed* form of C, eq. (2.7Ph); the state from
+the README's correction), (3.9) and the *printed* form of C, eq. (2.7Ph); the state from
 ``a^6 = K F / C`` (eq. 2.7Phb), eq. (2.3Ph), eq. (3.11); the centre pressure
 from eq. (8.13), ``P(0, t) = p0(t) - chi J(t)``, with
 ``J(t) = int_0^t p0(tau) exp(-chi (t - tau)) dtau`` by ``scipy.integrate.quad``
@@ -127,7 +127,7 @@ def held_history(
     for n in range(len(F)):
         J_end = J * math.exp(-chi * (edges[n + 1] - edges[n])) + interval_J(n)
         for side, J_now, KF_now in (("start", J, F[n] + chi * F_int[n]), ("end", J_end, F[n] + chi * F_int[n + 1])):
-            st = state(KF_now if F[n] > 0 else 0.0, c)  # no load, no contact (DESIGN.md section 3)
+            st = state(KF_now if F[n] > 0 else 0.0, c)  # no load, no contact (README, "Loads")
             st["p_max"] = st["p0"] - chi * J_now if F[n] > 0 else 0.0
             for key in ("a", "b", "delta0", "p_max", "contact_area"):
                 out[side].setdefault(key, []).append(st[key])

@@ -128,7 +128,7 @@ class FmuInstance:
         self.slave.instantiate(callbacks=callbacks, loggingOn=self.logging_on)
         self._F_vr = [self.vr["F"]]
         self._real_vrs = [self.vr[n] for n in REAL_OUTPUTS]
-        self._valid_vr = [self.vr["valid"]]
+        self._flag_vrs = [self.vr["valid"], self.vr["unloading"]]
 
     # -- setup
     def initialize(self, parameters: Mapping[str, float | bool] | None = None, start_time: float = 0.0) -> None:
@@ -142,12 +142,16 @@ class FmuInstance:
     def set(self, name: str, value) -> None:
         if self.types[name] == "Boolean":
             self.slave.setBoolean([self.vr[name]], [bool(value)])
+        elif self.types[name] == "Integer":
+            self.slave.setInteger([self.vr[name]], [int(value)])
         else:
             self.slave.setReal([self.vr[name]], [float(value)])
 
     def get(self, name: str):
         if self.types[name] == "Boolean":
             return bool(self.slave.getBoolean([self.vr[name]])[0])
+        if self.types[name] == "Integer":
+            return int(self.slave.getInteger([self.vr[name]])[0])
         return self.slave.getReal([self.vr[name]])[0]
 
     # -- stepping
@@ -156,7 +160,8 @@ class FmuInstance:
 
     def outputs(self) -> dict[str, float]:
         values = dict(zip(REAL_OUTPUTS, self.slave.getReal(self._real_vrs), strict=True))
-        values["valid"] = bool(self.slave.getBoolean(self._valid_vr)[0])
+        valid, unloading = self.slave.getBoolean(self._flag_vrs)
+        values["valid"], values["unloading"] = bool(valid), bool(unloading)
         return values
 
     def do_step(self, t: float, h: float) -> None:

@@ -36,7 +36,7 @@ def constants(overrides: Mapping[str, float] | None = None) -> dict[str, float]:
     # eq. (3.8): R2/R1 = s^2 (3 s^2 + 1)/(3 + s^2), monotone in s > 0
     s = brentq(lambda s: s * s * (3 * s * s + 1) / (3 + s * s) - ratio, 1e-6, 1e6, xtol=1e-300, rtol=8.9e-16)
     m = 1.0 / (p["body1.h"] ** 3 / (3 * p["body1.mu_s"]) + p["body2.h"] ** 3 / (3 * p["body2.mu_s"]))  # eq. (1.10)
-    chi = m * (p["body1.h"] * p["body1.k"] + p["body2.h"] * p["body2.k"])  # corrected chi (DESIGN.md)
+    chi = m * (p["body1.h"] * p["body1.k"] + p["body2.h"] * p["body2.k"])  # corrected chi (README)
     C = m * math.pi / 384.0 * ((3 * s - s**3) / R1 + (3 * s**5 - s**3) / R2)  # eq. (2.7Ph)
     return {
         "R1": R1,

@@ -63,6 +63,41 @@ CASES = {
         [*SIM, "--params", "p.toml", *GOOD_L],
         ["p.toml, line 1", "stop_when_invalid = 1 must be a Boolean"],
     ),
+    "closed_form_only not Boolean": (
+        {"p.toml": 'body1.h = 2e-3\nclosed_form_only = "yes"\n'},
+        [*SIM, "--params", "p.toml", *GOOD_L],
+        ["p.toml, line 2", "closed_form_only = 'yes' must be a Boolean"],
+    ),
+    "history_nodes odd": (
+        {"p.toml": "history_nodes = 255\n"},
+        [*SIM, "--params", "p.toml", *GOOD_L],
+        ["p.toml, line 1", "history_nodes = 255 must be even and from 32 to 4096"],
+    ),
+    "history_nodes not an integer": (
+        {"p.json": '{"history_nodes": 256.0}'},
+        [*SIM, "--params", "p.json", *GOOD_L],
+        ["p.json, line 1", "history_nodes = 256.0 must be an integer"],
+    ),
+    "compare without a figure": (
+        {},
+        ["simulate", *GOOD_P, *GOOD_L, "--stop", "1", "--dt", "1", "--csv", "out.csv", "--compare"],
+        ["--compare draws", "give --plot PNG"],
+    ),
+    "compare in closed-form-only mode": (
+        {},
+        [*SIM, *GOOD_P, *GOOD_L, "--compare", "--closed-form-only"],
+        ["--compare compares the default mode", "--closed-form-only leaves nothing to compare"],
+    ),
+    "compare-csv with closed_form_only in the file": (
+        {"p.toml": "closed_form_only = true\n"},
+        [*SIM, "--params", "p.toml", *GOOD_L, "--compare-csv", "cf.csv"],
+        ["--compare-csv compares", "closed_form_only = true in p.toml"],
+    ),
+    "compare-csv is the csv": (
+        {},
+        [*SIM, *GOOD_P, *GOOD_L, "--compare-csv", "./out.csv"],
+        ["--compare-csv './out.csv' is the --csv file too"],
+    ),
     "TOML syntax": (
         {"p.toml": "body1.h = = 2\n"},
         [*SIM, "--params", "p.toml", *GOOD_L],
@@ -227,7 +262,16 @@ def test_parameter_file_spellings_agree(tmp_path):
         (tmp_path / name).write_text(text)
         got = load_parameters(str(tmp_path / name))
         assert got.params == want, f"{name}: {got.params}"
-        assert not got.stop_when_invalid
+        assert not got.stop_when_invalid and not got.closed_form_only and got.history_nodes == 256
+
+
+def test_mode_parameters_reach_the_start_values(tmp_path):
+    (tmp_path / "p.toml").write_text("stop_when_invalid = true\nclosed_form_only = true\nhistory_nodes = 128\n")
+    values = load_parameters(str(tmp_path / "p.toml")).start_values()
+    assert values["stop_when_invalid"] is True and values["closed_form_only"] is True
+    assert values["history_nodes"] == 128 and isinstance(values["history_nodes"], int)
+    defaults = load_parameters("knee_medial").start_values()
+    assert defaults["closed_form_only"] is False and defaults["history_nodes"] == 256
 
 
 def test_load_specifications():

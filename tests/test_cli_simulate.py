@@ -1,17 +1,21 @@
 """``cartilage-contact simulate``: the CSV equals direct calls of the model's held-load
-integrator (:class:`cartilage_contact.LoadHistory`) with the same held loads."""
+integrator (:class:`cartilage_contact.LoadHistory`) with the same held loads while the
+contact zone grows, and through unloading with ``--closed-form-only`` (the closed form
+continued).  In the default mode the FMU follows the thin-layer model through unloading:
+``valid`` stays 1, ``unloading`` marks where K F is below its largest value so far, and
+outside those stretches a, b, delta0 are the closed form's."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from cartilage_contact import ContactParameters, LoadHistory
+from cartilage_contact import ContactParameters, LoadHistory, contact_state
 from cartilage_contact_cli.presets import PRESETS
 from cli_support import csv_header, png_size, read_csv
 
 pytest_plugins = ("cli_fixtures",)
-COLUMNS = ["time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid"]
+COLUMNS = ["time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid", "unloading"]
 
 
 def direct_run(params: ContactParameters, times: np.ndarray, loads: np.ndarray) -> dict[str, np.ndarray]:
@@ -24,6 +28,7 @@ def direct_run(params: ContactParameters, times: np.ndarray, loads: np.ndarray) 
             out[k].append(v)
         out["contact_area"].append(o.contact_area)
         out["valid"].append(1.0 if o.valid else 0.0)
+        out["unloading"].append(1.0 if o.unloading else 0.0)
         if n + 1 < len(times):
             lh.step(float(F), float(times[n + 1] - t))
     return {k: np.asarray(v, dtype=float) for k, v in out.items()}
@@ -77,6 +82,7 @@ def test_ramp_from_parameter_file_matches_model(cli, tmp_path):
 
 
 def test_csv_load_with_dip_flags_invalid_and_shades(cli, tmp_path):
+    # --closed-form-only: the closed form continued through the dip, flagged by valid
     (tmp_path / "load.csv").write_text("time,F,note\n0,0,start\n2,1000,peak\n3,400,fast unloading\n6,500,\n")
     r = cli(
         "simulate",
@@ -88,6 +94,7 @@ def test_csv_load_with_dip_flags_invalid_and_shades(cli, tmp_path):
         "6",
         "--dt",
         "0.5",
+        "--closed-form-only",
         "--csv",
         "c.csv",
         "--plot",
@@ -101,6 +108,7 @@ def test_csv_load_with_dip_flags_invalid_and_shades(cli, tmp_path):
     assert_matches(got, want, "csv load")
     # K F falls at t = 2.5 s (F drops by 300 N in 0.5 s, far faster than chi F): invalid from there on
     np.testing.assert_array_equal(got["valid"], (times < 2.5).astype(float), err_msg="valid flag")
+    np.testing.assert_array_equal(got["unloading"], (times >= 2.5).astype(float), err_msg="unloading flag")
     assert "valid = false" in r.stdout
     assert png_size(tmp_path / "c.png") == (900, 900)
 
@@ -108,13 +116,127 @@ def test_csv_load_with_dip_flags_invalid_and_shades(cli, tmp_path):
 def test_stop_when_invalid_refuses_the_step(cli, tmp_path):
     (tmp_path / "p.json").write_text('{"stop_when_invalid": true, "body1": {"k": 3e-15}}')
     (tmp_path / "load.csv").write_text("time,F\n0,100\n1,1000\n2,200\n")
-    r = cli("simulate", "--params", "p.json", "--load", "csv:load.csv", "--stop", "3", "--dt", "0.5", "--csv", "s.csv")
+    args = ["simulate", "--params", "p.json", "--load", "csv:load.csv", "--stop", "3", "--dt", "0.5"]
+    r = cli(*args, "--closed-form-only", "--csv", "s.csv")
     assert r.returncode == 1, r.stderr
     assert "refused the step" in r.stderr
     got = read_csv(tmp_path / "s.csv")
     # rows up to the first invalid application (t = 1.5 s), whose step the FMU refuses
     np.testing.assert_allclose(got["time"], [0.0, 0.5, 1.0, 1.5], rtol=0, err_msg="rows before the refusal")
     np.testing.assert_array_equal(got["valid"], [1, 1, 1, 0])
+    # the default mode answers through unloading: nothing invalid, nothing refused
+    r = cli(*args, "--csv", "d.csv")
+    assert r.returncode == 0, r.stderr
+    got = read_csv(tmp_path / "d.csv")
+    assert got["time"][-1] == 3.0 and got["valid"].min() == 1.0
+    np.testing.assert_array_equal(got["unloading"], [0, 0, 0, 1, 1, 1, 1])
+
+
+def test_mode_parameters_from_parameter_file(cli, tmp_path):
+    # closed_form_only = true in the file is --closed-form-only (setBoolean)
+    (tmp_path / "cf.toml").write_text("closed_form_only = true\n")
+    (tmp_path / "empty.toml").write_text("")
+    (tmp_path / "n64.toml").write_text("history_nodes = 64\n")
+    (tmp_path / "load.csv").write_text("time,F\n0,100\n1,1000\n2,200\n")
+    args = ["simulate", "--load", "csv:load.csv", "--stop", "3", "--dt", "0.5"]
+    for params, extra, out in (
+        ("cf.toml", [], "f.csv"),
+        ("empty.toml", ["--closed-form-only"], "o.csv"),
+        ("empty.toml", [], "d256.csv"),
+        ("n64.toml", [], "d64.csv"),
+    ):
+        r = cli(*args, "--params", params, *extra, "--csv", out)
+        assert r.returncode == 0, f"{params} {extra}: {r.stderr}"
+    assert (tmp_path / "f.csv").read_bytes() == (tmp_path / "o.csv").read_bytes()
+    assert read_csv(tmp_path / "f.csv")["valid"].min() == 0.0
+    # history_nodes reaches the FMU (setInteger): another radial grid, another answer while unloading
+    d256, d64 = read_csv(tmp_path / "d256.csv"), read_csv(tmp_path / "d64.csv")
+    flag = d256["unloading"] == 1.0
+    assert flag.any() and np.array_equal(d64["unloading"], d256["unloading"])
+    np.testing.assert_array_equal(d64["a"][~flag], d256["a"][~flag])
+    assert np.any(d64["a"][flag] != d256["a"][flag]), "history_nodes = 64 changed nothing"
+
+
+# a dip and a recovery: K F falls below its running maximum at t = 2.5 s and passes it again
+# on the way up to 1200 N; knee_medial has s != 1 (b != a)
+DIP_KNOTS = ([0.0, 2.0, 3.0, 5.0, 6.0], [0.0, 1000.0, 400.0, 1200.0, 1200.0])
+DIP_ARGS = ["--params", "knee_medial", "--load", "csv:load.csv", "--stop", "6", "--dt", "0.25"]
+
+
+def write_dip(tmp_path) -> tuple[np.ndarray, np.ndarray]:
+    t, F = DIP_KNOTS
+    (tmp_path / "load.csv").write_text("time,F\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(t, F, strict=True)))
+    times = np.arange(25) * 0.25
+    return times, np.interp(times, t, F)
+
+
+def unloading_points(times: np.ndarray, loads: np.ndarray, chi: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(K F at each application, unloading)`` of the held-sample history, computed here:
+    K F_n = F_n + chi sum_{k<n} F_k dt_k, compared with the largest K F before it, the
+    K F reached at the end of each held step included (K F grows while a load is held)."""
+    F = np.maximum(loads, 0.0)
+    dt = np.diff(times)
+    F_int = np.concatenate(([0.0], np.cumsum(F[:-1] * dt)))
+    KF = F + chi * F_int
+    KF_end = F[:-1] + chi * F_int[1:]  # end of the step held from t_n, before the next load
+    running = 0.0
+    unloading = np.zeros(len(times), dtype=bool)
+    for n in range(len(times)):
+        unloading[n] = KF[n] < running * (1.0 - 1e-12)
+        running = max(running, KF[n], KF_end[n] if n < len(KF_end) else 0.0)
+    return KF, unloading
+
+
+def test_default_mode_through_a_dip(cli, tmp_path):
+    times, loads = write_dip(tmp_path)
+    r = cli("simulate", *DIP_ARGS, "--csv", "d.csv", "--plot", "d.png")
+    assert r.returncode == 0, r.stderr
+    assert "valid = false" not in r.stdout and "unloading at" in r.stdout
+    got = read_csv(tmp_path / "d.csv")
+    assert csv_header(tmp_path / "d.csv") == COLUMNS
+    np.testing.assert_allclose(got["time"], times, rtol=1e-15)
+    np.testing.assert_array_equal(got["valid"], np.ones(times.size), err_msg="the default mode stays valid")
+    const = PRESETS["knee_medial"].parameter_set().params.derived()
+    KF, unloading = unloading_points(times, loads, const.chi)
+    assert unloading.any() and not unloading[-1], "the load case must dip and recover"
+    np.testing.assert_array_equal(got["unloading"], unloading.astype(float), err_msg="unloading flag")
+    # outside the unloading stretches the zone is the closed form's for the current K F
+    cf = contact_state(KF, const)
+    out = ~unloading
+    for name in ("a", "b", "delta0"):
+        np.testing.assert_allclose(
+            got[name][out], getattr(cf, name)[out], rtol=1e-10, atol=0.0, err_msg=f"{name} off the unloading"
+        )
+    # up to the first unloading point everything is the closed form (p_max too)
+    first = int(np.argmax(unloading))
+    want = direct_run(PRESETS["knee_medial"].parameter_set().params, times, loads)
+    for k in COLUMNS:
+        np.testing.assert_allclose(got[k][:first], want[k][:first], rtol=1e-12, atol=0.0, err_msg=f"before: {k}")
+    # inside, the thin-layer answer differs from the closed form continued
+    assert np.abs(got["a"][unloading] / cf.a[unloading] - 1.0).max() > 1e-4
+    assert png_size(tmp_path / "d.png") == (900, 900)
+
+
+def test_compare_draws_and_writes_the_closed_form_continued(cli, tmp_path):
+    import matplotlib.image as mpimg
+
+    write_dip(tmp_path)
+    r = cli("simulate", *DIP_ARGS, "--csv", "d.csv", "--plot", "cmp.png", "--compare", "--compare-csv", "cf.csv")
+    assert r.returncode == 0, r.stderr
+    assert "closed form continued (--compare)" in r.stdout
+    r = cli("simulate", *DIP_ARGS, "--csv", "plain.csv", "--plot", "plain.png")
+    assert r.returncode == 0, r.stderr
+    r = cli("simulate", *DIP_ARGS, "--closed-form-only", "--csv", "cfo.csv")
+    assert r.returncode == 0, r.stderr
+    # the CSV is the default run's, the closed form continued goes to --compare-csv, bit for bit
+    assert (tmp_path / "d.csv").read_bytes() == (tmp_path / "plain.csv").read_bytes()
+    assert (tmp_path / "cf.csv").read_bytes() == (tmp_path / "cfo.csv").read_bytes()
+    assert read_csv(tmp_path / "cf.csv")["valid"].min() == 0.0
+    # a real figure, and not the one without --compare (dashed curves, shaded unloading)
+    assert png_size(tmp_path / "cmp.png") == (900, 900)
+    assert (tmp_path / "cmp.png").stat().st_size > 20_000
+    cmp, plain = mpimg.imread(tmp_path / "cmp.png"), mpimg.imread(tmp_path / "plain.png")
+    assert np.mean(np.any(np.abs(cmp - plain) > 0.05, axis=-1)) > 0.01, "--compare changed nothing in the figure"
 
 
 def test_native_fmu_agrees_with_python_fmu(cli, tmp_path):

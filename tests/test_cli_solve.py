@@ -177,3 +177,14 @@ def test_solver_failure_exit_1_nothing_written(cli, tmp_path):
     assert proc.returncode == 1, proc.stderr
     assert "grid border" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_progress_bar_and_no_progress(cli):
+    """A run of about two seconds shows the bar over the time steps on stderr; --no-progress none."""
+    args = ["solve", "--params", "knee_medial", "--load", "ramp:1500:100", "--stop", "2000", "--dt", "4"]
+    args += ["--grid", "96", "--csv", "out.csv"]
+    proc = cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    assert "solve:" in proc.stderr and "/501" in proc.stderr, proc.stderr
+    proc = cli(*args, "--no-progress")
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr

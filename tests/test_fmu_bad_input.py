@@ -1,4 +1,4 @@
-"""Bad input through fmpy (DESIGN.md section 3): non-finite loads, invalid
+"""Bad input through fmpy (README, "Semantics"): non-finite loads, invalid
 parameters, step sizes <= 0, tension, leaving the closed form's validity.
 Messages are read through an fmpy logger callback with logging on (pythonfmu
 forwards log messages only then).  Where the two FMUs deliberately differ
@@ -108,7 +108,7 @@ def test_invalid_parameters_refused_at_initialization(instance, fmu_kind, overri
 def test_negative_load_gives_no_contact_and_one_warning_per_stretch(instance, fmu):
     t = np.arange(0.0, 80.0, 10.0)
     loads = np.array([-10.0, -20.0, 400.0, 400.0, -5.0, -1.0, 300.0, -2.0])
-    instance.initialize({})
+    instance.initialize({"closed_form_only": True})  # compared with the closed form continued
     run = run_held(instance, t, loads, 80.0)
     tension = loads < 0
     for side in ("start", "end"):
@@ -135,12 +135,15 @@ def test_leaving_validity_flags_once(instance, fmu):
     chi = constants(parameters_from_md(md, {}))["chi"]
     t = np.arange(0.0, 100.0, 10.0)
     loads = np.array([1000.0, 1000.0, 1000.0, 900.0, 950.0, 800.0, 800.0, 500.0, 500.0, 400.0])
-    instance.initialize({})
+    instance.initialize({"closed_form_only": True})
     run = run_held(instance, t, loads, 100.0)
-    # expected: K F at each application (DESIGN.md section 1), never to decrease
-    F_int = np.concatenate(([0.0], np.cumsum(loads[:-1] * 10.0)))
-    KF_applied = loads + chi * F_int
-    first_drop = int(np.argmax(np.diff(KF_applied) < 0)) + 1
+    # expected: K F = F + chi int F (eq. (8.6)) at each application never below its largest value
+    # before, reached at the end of the previous held step (K F grows within a held step)
+    F_int = np.concatenate(([0.0], np.cumsum(loads * 10.0)))
+    KF_start = loads + chi * F_int[:-1]
+    KF_end = loads + chi * F_int[1:]
+    running_max = np.maximum.accumulate(np.concatenate(([0.0], KF_end[:-1])))
+    first_drop = int(np.argmax(KF_start < running_max))
     assert first_drop == 3
     expected_valid = np.arange(t.size) < first_drop
     np.testing.assert_array_equal(run.start["valid"], expected_valid)
@@ -152,7 +155,7 @@ def test_leaving_validity_flags_once(instance, fmu):
 
 
 def test_stop_when_invalid_refuses_the_step(instance, fmu_kind):
-    instance.initialize({"stop_when_invalid": True})
+    instance.initialize({"stop_when_invalid": True, "closed_form_only": True})
     run_held(instance, [0.0, 10.0], [1000.0, 1000.0], 20.0)
     F_int = instance.get("F_int")
     saved = instance.slave.getFMUstate()
@@ -170,25 +173,37 @@ def test_stop_when_invalid_refuses_the_step(instance, fmu_kind):
     assert instance.get("valid") is True and instance.get("F_int") == F_int + 1000.0 * 10.0
 
 
-@pytest.mark.parametrize(("rate", "valid"), [(0.5, True), (0.99, True), (1.5, False)])
-def test_decrease_slower_than_chi_F_stays_valid(instance, fmu, rate, valid):
-    """F = F0 exp(-rate chi t): valid iff dF/dt > -chi F, i.e. rate < 1; the
-    held samples keep K F non-decreasing exactly then (F_n (e^{-rate x} - 1 + x) >= 0)."""
+@pytest.mark.parametrize("rate", [0.5, 0.99, 1.5])
+def test_held_decrease_is_unloading(instance, fmu, rate):
+    """F = F0 exp(-rate chi t) sampled and held: every application lowers K F below its value
+    at the end of the step before, by F_{n-1} - F_n (a downward stair): closed_form_only flags
+    it at the first application; the default mode stays valid and reports unloading there.
+    Within a step K F regains its maximum when chi F_n h >= F_{n-1} - F_n, i.e. rate < 1
+    (x = chi h: 1 - e^{-rate x} <= x)."""
     md, _ = unpacked(str(fmu))
     p = parameters_from_md(md, {})
     chi = constants(p)["chi"]
     t = np.arange(0.0, 2000.0, 20.0)
     loads = 2000.0 * np.exp(-rate * chi * t)
-    instance.initialize({})
+    instance.initialize({"closed_form_only": True})
     run = run_held(instance, t, loads, 2000.0)
-    assert bool(run.end["valid"].all()) is valid
-    assert bool(run.end["valid"][1:].any()) is valid
+    assert run.start["valid"][0] and not run.start["valid"][1:].any()
     assert _all_finite(run)
-    if valid:
-        ref = held_history(t, loads, 2000.0, p)
-        for key in OUTPUTS:
-            assert_allclose(run.end[key], ref["end"][key], rtol=1e-10, err_msg=f"slow decrease: {key}")
-        assert instance.messages_with(WARNING) == []
+    ref = held_history(t, loads, 2000.0, p)  # the closed form continued
+    for key in OUTPUTS:
+        assert_allclose(run.end[key], ref["end"][key], rtol=1e-10, err_msg=f"closed form continued: {key}")
+    fresh = FmuInstance(str(fmu))
+    try:
+        fresh.initialize({})
+        run = run_held(fresh, t, loads, 2000.0)
+        unloading = run.start["unloading"]
+        assert run.start["valid"].all() and run.end["valid"].all()
+        assert not unloading[0] and unloading[1:].all(), "each downward stair is an unloading"
+        assert bool(run.end["unloading"][1:].any()) is (rate > 1.0)
+        assert _all_finite(run)
+        assert fresh.messages_with(WARNING) == []
+    finally:
+        fresh.free()
 
 
 def _read_all(instance: FmuInstance) -> tuple[dict[str, float], dict[str, int]]:

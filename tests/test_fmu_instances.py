@@ -117,7 +117,7 @@ def test_fmu_state_get_set_and_serialize_round_trip(fmu):
 
 
 def _invalid_history(inst: FmuInstance) -> None:
-    inst.initialize({})
+    inst.initialize({"closed_form_only": True})
     run_held(inst, [0.0, 10.0, 20.0], [800.0, 800.0, 100.0], 30.0)  # the drop to 100 N is invalid
     assert inst.get("valid") is False
 
@@ -136,7 +136,11 @@ def test_serialized_state_holds_the_whole_history(python_fmu):
         inst.free()
     decoded = json.loads(blob.decode("utf-8"))
     history = decoded["history"]
-    assert set(history) == {"time", "F_int", "KF_end", "p_centre", "KF_applied", "valid"}
+    assert set(history) == {
+        "time", "F_int", "KF_end", "p_centre", "KF_max", "valid",
+        "field", "field_load", "field_delta0", "has_unloaded",
+    }  # fmt: skip
+    assert history["field"] is None, "closed_form_only runs no history field"
     assert history["valid"] is False and history["time"] == 30.0
     assert history["F_int"] == F_int == 800.0 * 20.0 + 100.0 * 10.0
     assert decoded["invalid_warned"] is True and decoded["negative_warned"] is False
@@ -150,14 +154,14 @@ def test_restored_state_keeps_validity_and_warning_flag(fmu):
     inst = FmuInstance(str(fmu))
     other = FmuInstance(str(fmu), instance_name="restored")
     try:
-        inst.initialize({})
+        inst.initialize({"closed_form_only": True})
         run_held(inst, [0.0, 10.0], [800.0, 800.0], 20.0)
         blob_valid = _serialized(inst)
         run_held(inst, [20.0], [100.0], 30.0)  # the drop to 100 N is invalid
         assert inst.get("valid") is False
         blob_invalid = _serialized(inst)
 
-        other.initialize({})
+        other.initialize({"closed_form_only": True})
         _restore(other, blob_invalid)
         other.set_load(50.0)
         other.do_step(30.0, 10.0)
@@ -169,6 +173,37 @@ def test_restored_state_keeps_validity_and_warning_flag(fmu):
         other.set_load(100.0)
         other.do_step(20.0, 10.0)
         assert other.get("valid") is False and len(other.messages_with(1)) == 1
+    finally:
+        inst.free()
+        other.free()
+
+
+def test_restored_state_keeps_unloading(fmu):
+    """Default mode: a state taken while unloading restores ``unloading`` true (and
+    ``valid`` true) in a fresh instance, with the same outputs; one taken before the
+    drop restores ``unloading`` false; continuing from either is bit-identical to the
+    instance it came from."""
+    inst = FmuInstance(str(fmu))
+    other = FmuInstance(str(fmu), instance_name="restored")
+    try:
+        inst.initialize({})
+        run_held(inst, [0.0, 10.0], [800.0, 800.0], 20.0)
+        blob_loading = _serialized(inst)
+        run_held(inst, [20.0], [100.0], 30.0)  # the drop to 100 N shrinks the zone
+        assert inst.get("unloading") is True and inst.get("valid") is True
+        blob_unloading = _serialized(inst)
+        expected = inst.outputs()
+        later = run_held(inst, [30.0, 40.0], [300.0, 50.0], 50.0)
+
+        other.initialize({})
+        _restore(other, blob_unloading)
+        assert other.outputs() == expected, "restored outputs"
+        again = run_held(other, [30.0, 40.0], [300.0, 50.0], 50.0)
+        for side in ("start", "end"):
+            for key, values in getattr(later, side).items():
+                np.testing.assert_array_equal(getattr(again, side)[key], values, err_msg=f"{side} {key}")
+        _restore(other, blob_loading)
+        assert other.get("unloading") is False and other.get("valid") is True
     finally:
         inst.free()
         other.free()

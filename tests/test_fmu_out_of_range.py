@@ -1,5 +1,5 @@
 """Numbers outside the floating-point range of the closed form, through fmpy
-(DESIGN.md section 3: bad input gets a clear error naming the value, never NaN or
+(README "Semantics": bad input gets a clear error naming the value, never NaN or
 inf).
 
 * Parameters that each pass their own rule but whose derived constants are not

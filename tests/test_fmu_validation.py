@@ -1,5 +1,5 @@
 """The model description: fmpy's validator, units, structure, the shared
-interface of DESIGN.md section 2, and a reproducible build."""
+interface of the README's variable table, and a reproducible build."""
 
 from __future__ import annotations
 
@@ -39,6 +39,9 @@ EXPECTED = {
     "m": ("calculatedParameter", "fixed", "Real", "Pa/m3"),
     "psi": ("parameter", "fixed", "Real", "rad"),
     "theta": ("output", "discrete", "Real", "rad"),
+    "closed_form_only": ("parameter", "fixed", "Boolean", None),
+    "unloading": ("output", "discrete", "Boolean", None),
+    "history_nodes": ("parameter", "fixed", "Integer", None),
 }
 #: SI base-unit exponents (kg, m, s, rad) each unit must declare.
 BASE_UNITS = {
@@ -91,7 +94,7 @@ def test_dependencies_declared(fmu):
     by_name = {v.name: v for v in md.modelVariables}
     F = by_name["F"]
     outputs = {u.variable.name: u for u in md.outputs}
-    assert set(outputs) == {"delta0", "a", "b", "p_max", "contact_area", "valid", "theta"}
+    assert set(outputs) == {"delta0", "a", "b", "p_max", "contact_area", "valid", "theta", "unloading"}
     for name, unknown in outputs.items():
         expected = [] if name == "theta" else [F]  # direct feedthrough of F; theta only from parameters
         assert unknown.dependencies == expected, name

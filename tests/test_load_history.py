@@ -108,7 +108,12 @@ def test_against_reference(pname, history):
         loads = 50.0 + 900.0 * np.sqrt(times / times[-1])
     ref = reference_run(p, times, loads)
     got = run(p, times, loads)
-    assert np.all(got["valid"]), f"{history}: should stay valid"
+    if history == "slow-decrease":
+        # held samples of a falling load: every application lowers K F below its value at the end
+        # of the step before (K F(t_n+) - K F(t_n-) = F_n - F_{n-1} < 0), whatever the step
+        assert got["valid"][0] and not np.any(got["valid"][1:]), f"{pname}: a held decrease must be flagged"
+    else:
+        assert np.all(got["valid"]), f"{history}: should stay valid"
     for k in ("a", "b", "delta0", "contact_area"):
         assert_allclose(got[k], ref[k], rtol=1e-13, err_msg=f"{pname}/{history}: {k}")
     assert_allclose(got["p_max"], ref["p_max"], rtol=1e-11, err_msg=f"{pname}/{history}: p_max vs p0 - chi J")
@@ -239,27 +244,61 @@ def test_validity_drop_is_invalid_and_stays_so():
 
 
 @pytest.mark.parametrize(("rate", "valid"), [(0.5, True), (0.95, True), (1.05, False), (2.0, False)])
-def test_validity_exponential_decay(rate, valid):
-    """F0 exp(-rate chi t): K F = F + chi int F is constant for rate = 1 (the boundary).
-
-    Sampled and held, K F at the n-th application grows by F_n (e^{-rate x} - 1 + x),
-    x = chi h: positive for rate < 1, negative for rate > 1 once x is small."""
+def test_validity_exponential_decay_linear(rate, valid):
+    """F0 exp(-rate chi t), linearly interpolated (input derivatives): dF/dt + chi F >= 0
+    (eq. (1.15)) for rate < 1 keeps K F growing; rate > 1 lets it fall within the steps."""
     d = PARAMS["default"].derived()
     h = 0.01 / d.chi
-    t = np.arange(200) * h
-    flags = _held_validity(d.chi, 1000.0 * np.exp(-rate * d.chi * t), h)
+    t = np.arange(201) * h
+    F = 1000.0 * np.exp(-rate * d.chi * t)
+    lh = LoadHistory(d)
+    flags = []
+    for F0, F1 in zip(F[:-1], F[1:], strict=True):
+        flags.append(lh.outputs(float(F0)).valid)
+        lh.step_linear(float(F0), float((F1 - F0) / h), h)
+    flags.append(lh.state.valid)
     if valid:
         assert all(flags), "a slow decrease (dF/dt > -chi F) must stay valid"
     else:
         assert not flags[-1] and flags[0], "a decrease faster than exp(-chi t) must be flagged"
 
 
-def test_validity_exact_boundary():
-    """Exactly F0 exp(-chi t) held: K F at applications rises by F_n (e^{-x} - 1 + x) > 0: valid."""
+@pytest.mark.parametrize("rate", [0.5, 1.0])
+def test_validity_held_decay_flagged_at_first_stair(rate):
+    """The same decay sampled and held: each application is a downward stair of K F
+    (by F_{n-1} - F_n), which shrinks the zone: flagged at the first one."""
     d = PARAMS["default"].derived()
     h = 0.05 / d.chi
     t = np.arange(100) * h
-    assert all(_held_validity(d.chi, 1000.0 * np.exp(-d.chi * t), h))
+    flags = _held_validity(d.chi, 1000.0 * np.exp(-rate * d.chi * t), h)
+    assert flags[0] and not any(flags[1:]), f"rate {rate}: flags {flags[:4]}"
+
+
+@pytest.mark.parametrize("n_steps", [1, 7, 100])
+def test_validity_independent_of_the_step(n_steps):
+    """1000 N for 1000 s, then 300 N (default parameters): K F = 1000 (1 + chi t) reaches 1750 N
+    before the drop and 1050 N after it (eq. (8.6)): flagged whatever the communication step."""
+    d = PARAMS["default"].derived()
+    lh = LoadHistory(d)
+    for _ in range(n_steps):
+        lh.step(1000.0, 1000.0 / n_steps)
+    KF_before = 1000.0 * (1.0 + d.chi * 1000.0)
+    assert_allclose(lh.state.KF_max, KF_before, rtol=1e-14, err_msg="K F at the end of the hold")
+    out = lh.outputs(300.0)
+    assert not out.valid and out.unloading, f"{n_steps} steps: K F {out.KF} N < {KF_before} N must be flagged"
+
+
+@pytest.mark.parametrize(("fall", "flagged"), [(1e-3, True), (1e-6, True), (1e-10, True), (1e-13, False)])
+def test_validity_tolerance(fall, flagged):
+    """A K F fall of a relative size above VALIDITY_RTOL (1e-12) is flagged, rounding is not."""
+    d = PARAMS["default"].derived()
+    lh = LoadHistory(d)
+    lh.step(800.0, 50.0)
+    KF_max = lh.state.KF_max
+    F_new = KF_max * (1.0 - fall) - d.chi * lh.state.F_int
+    out = lh.outputs(F_new)
+    assert_allclose(1.0 - out.KF / KF_max, fall, rtol=1e-2, err_msg="constructed fall")
+    assert out.valid is not flagged and out.unloading is flagged, f"fall {fall}: valid {out.valid}"
 
 
 @pytest.mark.parametrize(

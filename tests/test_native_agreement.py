@@ -1,7 +1,9 @@
 """Native FMU, pythonfmu FMU and model package agree to 1e-12 relative on seeded
 random parameter sets and load histories (steps, ramps, holds, slow and fast
 decreases, tension), through fmpy; and the native FMU driven with input
-derivatives agrees with ``LoadHistory.step_linear`` (issue 3)."""
+derivatives agrees with ``ContactHistory.step_linear`` (issue 3).  Both modes:
+``closed_form_only`` (the closed form continued, flagged by ``valid``) and the
+default, where unloading follows the history field."""
 
 from __future__ import annotations
 
@@ -9,12 +11,17 @@ import math
 
 import numpy as np
 import pytest
-from cartilage_contact import ContactParameters, LoadHistory, ParameterError
+from cartilage_contact import ContactParameters, ParameterError
+from cartilage_contact.contact_history import ContactHistory
 from fmu_runner import FmuInstance, simulate_held
 from numpy.testing import assert_allclose
 
 OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "theta")
 RTOL = 1e-12
+#: The history field: the native sums omega . W in another order than numpy's BLAS dot; the
+#: active-set solve amplifies that rounding to about 1e-12 (the model package run with another
+#: BLAS differs from itself as much).
+RTOL_FIELD = 1e-10
 
 
 def random_parameters(rng: np.random.Generator) -> dict[str, float]:
@@ -65,8 +72,10 @@ def random_history(rng: np.random.Generator, chi: float, n: int = 36) -> tuple[n
     return t[:-1], F, float(t[-1])
 
 
-def model_run(params: dict[str, float], t: np.ndarray, F: np.ndarray, t_end: float) -> dict[str, dict]:
-    history = LoadHistory(ContactParameters.from_fmi(params).derived())
+def model_run(
+    params: dict[str, float], t: np.ndarray, F: np.ndarray, t_end: float, closed_form_only: bool
+) -> dict[str, dict]:
+    history = ContactHistory(ContactParameters.from_fmi(params).derived(), closed_form_only=closed_form_only)
     edges = np.append(t, t_end)
     out = {"start": {}, "end": {}}
     for n, load in enumerate(F):
@@ -88,24 +97,28 @@ def model_run(params: dict[str, float], t: np.ndarray, F: np.ndarray, t_end: flo
     return {k: {n: np.asarray(v) for n, v in d.items()} for k, d in out.items()}
 
 
-def assert_close(got, want, what):
+def assert_close(got, want, what, rtol=RTOL):
     got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
     scale = np.max(np.abs(want)) if want.size else 0.0
-    assert_allclose(got, want, rtol=RTOL, atol=RTOL * scale, err_msg=what)
+    assert_allclose(got, want, rtol=rtol, atol=rtol * scale, err_msg=what)
 
 
+@pytest.mark.parametrize("closed_form_only", [True, False], ids=["closed_form_only", "history_field"])
 @pytest.mark.parametrize("seed", range(5))
-def test_native_python_and_model_agree(fmus, seed):
+def test_native_python_and_model_agree(fmus, seed, closed_form_only):
     rng = np.random.default_rng(20261213 + seed)
     params = random_parameters(rng)
     chi = ContactParameters.from_fmi(params).derived().chi
     t, F, t_end = random_history(rng, chi)
-    native = simulate_held(fmus["native"], t, F, t_end, params)
-    python = simulate_held(fmus["python"], t, F, t_end, params)
-    model = model_run(params, t, F, t_end)
+    settings = {**params, "closed_form_only": closed_form_only}
+    native = simulate_held(fmus["native"], t, F, t_end, settings)
+    python = simulate_held(fmus["python"], t, F, t_end, settings)
+    model = model_run(params, t, F, t_end, closed_form_only)
+    rtol = RTOL if closed_form_only else RTOL_FIELD
     for key in ("start", "end"):
         for name in OUTPUTS:
-            assert_close(getattr(native, key)[name], model[key][name], f"seed {seed}, {key}: native vs model {name}")
+            what = f"seed {seed}, {key}: native vs model {name}"
+            assert_close(getattr(native, key)[name], model[key][name], what, rtol)
             assert_close(getattr(python, key)[name], model[key][name], f"seed {seed}, {key}: python vs model {name}")
         np.testing.assert_array_equal(native.__dict__[key]["valid"], model[key]["valid"])
         np.testing.assert_array_equal(python.__dict__[key]["valid"], model[key]["valid"])
@@ -113,17 +126,18 @@ def test_native_python_and_model_agree(fmus, seed):
         assert_close(value, python.calculated[name], f"seed {seed}: calculated parameter {name}")
 
 
+@pytest.mark.parametrize("closed_form_only", [True, False], ids=["closed_form_only", "history_field"])
 @pytest.mark.parametrize("seed", range(3))
-def test_native_with_input_derivatives_agrees_with_step_linear(fmus, seed):
+def test_native_with_input_derivatives_agrees_with_step_linear(fmus, seed, closed_form_only):
     """Piecewise-linear loads (rising, falling slowly, crossing into tension) with
     dF/dt set at every step: native FMU vs the model package's step_linear."""
     rng = np.random.default_rng(7_000 + seed)
     params = random_parameters(rng)
-    history = LoadHistory(ContactParameters.from_fmi(params).derived())
+    history = ContactHistory(ContactParameters.from_fmi(params).derived(), closed_form_only=closed_form_only)
     chi = history.const.chi
     inst = FmuInstance(str(fmus["native"]), logging_on=False)
     try:
-        inst.initialize(params)
+        inst.initialize({**params, "closed_form_only": closed_form_only})
         vr_F = inst.vr["F"]
         t, F = 0.0, 0.0
         for n in range(30):
@@ -139,10 +153,11 @@ def test_native_with_input_derivatives_agrees_with_step_linear(fmus, seed):
             t += h
             got = inst.outputs()
             o = history.outputs(F)
+            rtol = RTOL if closed_form_only else RTOL_FIELD
             for name in ("delta0", "a", "b", "p_max", "contact_area"):
                 want = getattr(o, name)
-                assert_allclose(got[name], want, rtol=RTOL, atol=1e-300, err_msg=f"seed {seed}, step {n}: {name}")
+                assert_allclose(got[name], want, rtol=rtol, atol=1e-300, err_msg=f"seed {seed}, step {n}: {name}")
             assert got["valid"] == o.valid, f"seed {seed}, step {n}: valid"
-            assert_allclose(inst.get("F_int"), history.state.F_int, rtol=RTOL, atol=1e-300)
+            assert_allclose(inst.get("F_int"), history.closed.state.F_int, rtol=RTOL, atol=1e-300)
     finally:
         inst.free()

@@ -42,7 +42,7 @@ def test_same_interface_as_the_pythonfmu_fmu(fmus):
     assert [(u.variable.name, [d.name for d in u.dependencies]) for u in native.outputs] == [
         (u.variable.name, [d.name for d in u.dependencies]) for u in python.outputs
     ]
-    assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["cc_fmi2.c", "cc_model.c"]
+    assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["cc_fmi2.c", "cc_model.c", "cc_field.c"]
 
 
 def test_generated_gauss_nodes_are_numpy_bit_for_bit(fmus):
@@ -102,10 +102,11 @@ def test_fmu_state_get_set_and_serialize_round_trip(fmus):
 
 
 def test_rollback_after_refused_step(fmus):
-    """stop_when_invalid: the refused step leaves the error state recoverable by fmi2SetFMUstate."""
+    """stop_when_invalid (closed_form_only): the refused step leaves the error state recoverable
+    by fmi2SetFMUstate."""
     inst = FmuInstance(str(fmus["native"]), logging_on=False)
     try:
-        inst.initialize({"stop_when_invalid": True})
+        inst.initialize({"stop_when_invalid": True, "closed_form_only": True})
         inst.set_load(1000.0)
         inst.do_step(0.0, 10.0)
         state = inst.slave.getFMUstate()
@@ -189,21 +190,24 @@ def test_parameter_messages_are_those_of_the_model_package(fmus):
             inst.free()
 
 
-def test_tension_and_validity_warnings_like_the_pythonfmu_fmu(fmus):
+@pytest.mark.parametrize("closed_form_only", [True, False])
+def test_tension_and_validity_warnings_like_the_pythonfmu_fmu(fmus, closed_form_only):
+    """closed_form_only: one tension and one validity warning; otherwise unloading is the
+    history field's, and the tension warning alone remains."""
     t = np.arange(6) * 50.0
     loads = [1000.0, 600.0, 1500.0, -20.0, -30.0, 900.0]
     runs = {}
     for kind in ("native", "python"):
         inst = FmuInstance(str(fmus[kind]), logging_on=True)  # pythonfmu forwards messages only with logging on
         try:
-            inst.initialize({})
+            inst.initialize({"closed_form_only": closed_form_only})
             for n, F in enumerate(loads):
                 inst.set_load(F)
                 inst.do_step(float(t[n]), 50.0)
             runs[kind] = inst.messages_with(1)
         finally:
             inst.free()
-    assert len(runs["native"]) == 2, runs
+    assert len(runs["native"]) == (2 if closed_form_only else 1), runs
     assert runs["native"] == runs["python"]
 
 

@@ -109,9 +109,10 @@ def test_step_linear_against_quadrature():
 
 
 def test_fast_decrease_within_a_linear_step_is_flagged(fmus):
+    """closed_form_only: the closed form continued, flagged (otherwise the history field answers)."""
     inst = FmuInstance(str(fmus["native"]), logging_on=False)
     try:
-        inst.initialize({})
+        inst.initialize({"closed_form_only": True})
         inst.set_load(1000.0)
         inst.do_step(0.0, 10.0)
         inst.set_load(1000.0)
@@ -119,7 +120,7 @@ def test_fast_decrease_within_a_linear_step_is_flagged(fmus):
         inst.do_step(10.0, 10.0)
         assert not inst.outputs()["valid"]
         warnings = inst.messages_with(1)
-        assert len(warnings) == 1 and "decreases K F within the step" in warnings[0], inst.messages
+        assert len(warnings) == 1 and "puts K F below its largest value within the step" in warnings[0], inst.messages
     finally:
         inst.free()
 

@@ -154,7 +154,8 @@ def _alarm(signum, frame):
 )
 def test_vanishing_load_rates_agree_with_step_linear(fmus, k, first, F0, slope, h):
     """Before the fix: the first case failed (native: fmi2Error, model: ZeroDivisionError);
-    the others made the panel count chi h / 4 (model: a hang; native: a float-to-int overflow)."""
+    the others made the panel count chi h / 4 (model: a hang; native: a float-to-int overflow).
+    The closed form's linear step (closed_form_only: no history field)."""
     params = {"body1.k": k, "body2.k": k}
     history = LoadHistory(ContactParameters.from_fmi(params).derived())
     previous = signal.signal(signal.SIGALRM, _alarm)
@@ -171,7 +172,7 @@ def test_vanishing_load_rates_agree_with_step_linear(fmus, k, first, F0, slope, 
     want = history.outputs(F0 + slope * h)
     inst = FmuInstance(str(fmus["native"]), logging_on=False)
     try:
-        inst.initialize(params)
+        inst.initialize({**params, "closed_form_only": True})
         t = 0.0
         if first:
             inst.set_load(first)
@@ -204,13 +205,18 @@ static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2S
 }
 static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
 static const fmi2ValueReference vrF = CC_VR_F;
+static fmi2Boolean closed_form_only = fmi2True;
 static fmi2Component start(double k, double h) {
     fmi2Component c = fmi2Instantiate("s", fmi2CoSimulation, CC_GUID, "", &cb, fmi2False, fmi2False);
     const fmi2ValueReference vr[] = {CC_VR_BODY1_K, CC_VR_BODY2_K, CC_VR_BODY1_H, CC_VR_BODY2_H};
+    const fmi2ValueReference vr_cfo = CC_VR_CLOSED_FORM_ONLY, vr_nodes = CC_VR_HISTORY_NODES;
+    const fmi2Integer nodes = 32;
     const double v[] = {k, k, h, h};
     fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
     fmi2EnterInitializationMode(c);
     fmi2SetReal(c, vr, 4, v);
+    fmi2SetBoolean(c, &vr_cfo, 1, &closed_form_only);
+    fmi2SetInteger(c, &vr_nodes, 1, &nodes);
     if (fmi2ExitInitializationMode(c) != fmi2OK) { printf("init refused\n"); exit(1); }
     return c;
 }
@@ -234,12 +240,55 @@ static void run(double k, double hl, double first, double F0, double slope, doub
     printf("%d %d\n", (int)s, finite);
     fmi2FreeInstance(c);
 }
+/* the history field through unloading with N = 32 nodes (coarsening, rings, the sub-step
+   limit), then a state saved, serialized, restored and stepped on; and the output derivatives */
+static void unload(void) {
+    fmi2Component c = start(2e-15, 2e-3);
+    const fmi2ValueReference out[] = {CC_VR_DELTA0, CC_VR_A, CC_VR_B, CC_VR_P_MAX, CC_VR_CONTACT_AREA};
+    const double loads[] = {100.0, 1000.0, 5000.0, 300.0, 0.0, 2000.0, 50.0, 1e6, 10.0};
+    const fmi2Integer one = 1;
+    const double slope = -3.0;
+    double t = 0.0, v[5];
+    fmi2FMUstate s = NULL, s2 = NULL;
+    fmi2Byte *blob;
+    size_t size;
+    int i, j, finite = 1, worst = 0;
+    for (i = 0; i < 9; i++) {
+        fmi2Status st;
+        fmi2SetReal(c, &vrF, 1, &loads[i]);
+        if (i == 6) fmi2SetRealInputDerivatives(c, &vrF, 1, &one, &slope);
+        st = fmi2DoStep(c, t, i == 4 ? 1e7 : 300.0, fmi2True);
+        if (st > worst) worst = st;
+        t += i == 4 ? 1e7 : 300.0;
+        if (fmi2GetReal(c, out, 5, v) <= fmi2Warning) for (j = 0; j < 5; j++) finite = finite && isfinite(v[j]);
+        if (fmi2GetRealOutputDerivatives(c, out, 5, (const fmi2Integer[]){1, 1, 1, 1, 1}, v) <= fmi2Warning)
+            for (j = 0; j < 5; j++) finite = finite && isfinite(v[j]);
+    }
+    fmi2GetFMUstate(c, &s);
+    fmi2SerializedFMUstateSize(c, s, &size);
+    blob = malloc(size);
+    fmi2SerializeFMUstate(c, s, blob, size);
+    if (fmi2DeSerializeFMUstate(c, blob, size, &s2) > fmi2Warning || fmi2SetFMUstate(c, s2) > fmi2Warning) worst = 3;
+    if (fmi2DoStep(c, t, 100.0, fmi2True) > worst) worst = 3;
+    fmi2FreeFMUstate(c, &s);
+    fmi2FreeFMUstate(c, &s2);
+    free(blob);
+    printf("%d %d\n", worst, finite);
+    fmi2FreeInstance(c);
+}
 int main(void) {
     run(2e-15, 2e-3, 1000.0, 0.0, 5e-324, 1e300);  /* V from an overflowing ratio */
     run(2e-15, 2e-3, 0.0, 1000.0, 1e300, 1e300);   /* an overflowing linear segment */
     run(1e100, 1e-100, 0.0, 1e-300, 0.0, 1e300);   /* chi h = inf in the held step */
     run(2e-15, 2e-3, 0.0, 0.0, 5e-324, 100.0);     /* a ramp from zero at a subnormal rate */
     run(2e-15, 2e-3, 0.0, 1e300, -1e300, 1.0);     /* a ramp down into tension */
+    closed_form_only = fmi2False;                   /* the same with the history field */
+    run(2e-15, 2e-3, 1000.0, 0.0, 5e-324, 1e300);
+    run(2e-15, 2e-3, 0.0, 1000.0, 1e300, 1e300);
+    run(1e100, 1e-100, 0.0, 1e-300, 0.0, 1e300);
+    run(2e-15, 2e-3, 0.0, 0.0, 5e-324, 100.0);
+    run(2e-15, 2e-3, 0.0, 1e300, -1e300, 1.0);
+    unload();
     return 0;
 }
 """
@@ -247,7 +296,7 @@ int main(void) {
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler cc")
 def test_odd_cases_run_clean_under_address_and_undefined_behaviour_sanitizers(fmus, tmp_path):
-    from cartilage_contact_fmu.native_build import fmi_headers_dir
+    from cartilage_contact_fmu.native_build import NATIVE_SOURCES, fmi_headers_dir
 
     with zipfile.ZipFile(fmus["native"]) as zf:
         for name in zf.namelist():
@@ -259,7 +308,7 @@ def test_odd_cases_run_clean_under_address_and_undefined_behaviour_sanitizers(fm
     command = ["cc", "-std=c99", "-g", "-O1", "-ffp-contract=off", "-fno-omit-frame-pointer"]
     command += ["-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all"]
     command += [f"-I{src}", f"-I{fmi_headers_dir()}", str(tmp_path / "driver.c")]
-    command += [str(src / "cc_fmi2.c"), str(src / "cc_model.c"), "-o", str(exe), "-lm"]
+    command += [*(str(src / name) for name in NATIVE_SOURCES), "-o", str(exe), "-lm"]
     built = subprocess.run(command, capture_output=True, text=True)
     if built.returncode != 0 and "sanitize" in built.stderr:
         pytest.skip(f"the compiler has no sanitizer runtime: {built.stderr[:200]}")
@@ -267,4 +316,8 @@ def test_odd_cases_run_clean_under_address_and_undefined_behaviour_sanitizers(fm
     result = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
     # status, outputs finite: refused where the step leaves the floating-point range, else finite
-    assert result.stdout.split("\n")[:5] == ["1 1", "3 1", "3 1", "0 1", "1 1"], result.stdout
+    # (the same with the history field: no validity warnings, so the second case's tension warning
+    # in its second step counts as worse; the subnormal ramp lays its grid from cube roots taken
+    # apart, K F / C underflowing; then unloading, state and derivatives clean)
+    expected = ["1 1", "3 1", "3 1", "0 1", "1 1", "0 1", "3 1", "3 1", "0 1", "3 1", "1 1"]
+    assert result.stdout.split("\n")[: len(expected)] == expected, result.stdout

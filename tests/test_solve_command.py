@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from cartilage_contact import ContactParameters
-from cartilage_contact.solve import CSV_COLUMNS, main
+from cartilage_contact.solve import CSV_COLUMNS, NodeProgress, main, simulate
 from numpy.testing import assert_allclose
 
 
@@ -138,3 +138,31 @@ def test_bad_parameter_names_the_rule(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert "body2.mu_s" in err and "> 0" in err
+
+
+def test_progress_counts_the_time_nodes():
+    calls = []
+    params = ContactParameters()
+    results, _ = simulate(
+        params, lambda t: np.full_like(t, 800.0), 100.0, 30.0, 16, progress=lambda *a: calls.append(a)
+    )
+    assert calls == [(k, 5) for k in range(1, 6)] and len(results) == 5
+
+
+def test_progress_bar_on_stderr(capsys):
+    bar = NodeProgress("solve", delay=0.0)
+    for done in (1, 2, 1, 2, 3):  # back to 1: the run started again on a larger grid
+        bar(done, 3)
+    assert bar.bar.n == 3 and bar.bar.total == 3
+    bar.close()
+    err = capsys.readouterr().err
+    assert "solve:" in err and "/3 " in err
+
+
+def test_mode_switches_accepted_and_no_progress(tmp_path, capsys):
+    params = tmp_path / "p.toml"
+    params.write_text("closed_form_only = true\nhistory_nodes = 64\nstop_when_invalid = true\n")
+    argv = ["--params", str(params), "--load", "step:800", "--stop", "100", "--dt", "30", "--grid", "16"]
+    assert main([*argv, "--csv", str(tmp_path / "out.csv"), "--no-progress"]) == 0
+    assert capsys.readouterr().err == ""
+    assert _read(tmp_path / "out.csv")[1].shape == (5, len(CSV_COLUMNS))

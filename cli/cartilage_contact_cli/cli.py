@@ -87,10 +87,14 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from dataclasses import replace  # noqa: PLC0415
+
     from .inputs import load_parameters, parse_load  # noqa: PLC0415
     from .simulate import FMUStepError, communication_points, ensure_fmu, run_fmu, write_csv  # noqa: PLC0415
 
     pset = load_parameters(args.params)
+    if args.closed_form_only:
+        pset = replace(pset, closed_form_only=True)
     load = parse_load(args.load)
     stop, dt = _stop_and_dt(args)
     if stop / dt > 10_000_000.5:  # before communication_points allocates them
@@ -100,32 +104,72 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(f"--stop/--dt = {n - 1} steps: at most 1e7 steps per run")
     csv_path = _out_path("--csv", args.csv)
     png_path = _out_path("--plot", args.plot, ".png")
+    compare_csv = _out_path("--compare-csv", args.compare_csv)
+    compare = args.compare or compare_csv is not None
+    if args.compare and png_path is None:
+        raise InputError("--compare draws the closed form continued into the --plot figure: give --plot PNG")
+    if compare and pset.closed_form_only:
+        why = "--closed-form-only" if args.closed_form_only else f"closed_form_only = true in {pset.source}"
+        option = "--compare" if args.compare else "--compare-csv"
+        raise InputError(
+            f"{option} compares the default mode with the closed form continued; {why} leaves nothing to compare"
+        )
+    if compare_csv is not None and compare_csv.resolve() == csv_path.resolve():
+        raise InputError(f"--compare-csv {args.compare_csv!r} is the --csv file too; give another name")
     fmu_path = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
-    bar, update = _progress(n, "simulate", not args.no_progress)
+    bar, update = _progress(2 * n if compare else n, "simulate", not args.no_progress)
     status = 0
+    continued = None
     try:
-        result = run_fmu(fmu_path, pset, load, stop, dt, progress=update)
-    except FMUStepError as exc:
-        print(f"cartilage-contact simulate: {exc}", file=sys.stderr)
-        result = exc.result
-        status = 1
+        try:
+            result = run_fmu(fmu_path, pset, load, stop, dt, progress=update)
+        except FMUStepError as exc:
+            print(f"cartilage-contact simulate: {exc}", file=sys.stderr)
+            result = exc.result
+            status = 1
+        if compare:
+            # the closed form continued through the same load case: flagged, never refused
+            closed = replace(pset, closed_form_only=True, stop_when_invalid=False)
+            continued = run_fmu(fmu_path, closed, load, stop, dt, progress=update)
     finally:
         if bar is not None:
             bar.close()
     write_csv(csv_path, result)
+    if compare_csv is not None:
+        write_csv(compare_csv, continued)
     if png_path is not None:
         from .plotting import plot_simulation  # noqa: PLC0415
 
-        title = f"{pset.source}: {load.describe()}\ncommunication step {dt:g} s, {args.fmu} FMU through fmpy"
-        plot_simulation(result.columns, png_path, title)
+        mode = "closed form continued (closed_form_only)" if pset.closed_form_only else "thin-layer model"
+        title = f"{pset.source}: {load.describe()}\n{mode}, communication step {dt:g} s, {args.fmu} FMU through fmpy"
+        plot_simulation(result.columns, png_path, title, compare=continued.columns if args.compare else None)
     cols = result.columns
     invalid = int(np.count_nonzero(~cols["valid"]))
+    unloading = int(np.count_nonzero(cols["unloading"]))
+    notes = []
+    if invalid:
+        notes.append(f"valid = false at {invalid} points")
+    if unloading:
+        notes.append(f"unloading at {unloading} points")
     print(
         f"{len(result)} rows to {csv_path}; at t = {cols['time'][-1]:g} s: a = {cols['a'][-1]:.6g} m, "
-        f"b = {cols['b'][-1]:.6g} m, p_max = {cols['p_max'][-1]:.6g} Pa"
-        + (f"; valid = false at {invalid} points" if invalid else "")
+        f"b = {cols['b'][-1]:.6g} m, p_max = {cols['p_max'][-1]:.6g} Pa" + "".join(f"; {x}" for x in notes)
     )
+    if continued is not None:
+        print(_compare_summary(cols, continued.columns) + (f"; rows to {compare_csv}" if compare_csv else ""))
     return status
+
+
+def _compare_summary(cols: dict[str, np.ndarray], closed: dict[str, np.ndarray]) -> str:
+    """One line: how far the closed form continued is from the default answer, relative to
+    the default answer (where it is not 0), as the figure's fifth panel."""
+    k = len(cols["time"])
+    diffs = []
+    for name in ("a", "delta0", "p_max"):
+        ref, other = cols[name], closed[name][:k]
+        rel = np.divide(np.abs(other - ref), ref, out=np.zeros(k), where=ref > 0.0)
+        diffs.append(f"{name} {100.0 * float(rel.max(initial=0.0)):.3g} %")
+    return "closed form continued (--compare): largest relative difference " + ", ".join(diffs)
 
 
 # ----------------------------------------------------------------------------- field
@@ -298,13 +342,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
     csv_path = _out_path("--csv", args.csv)
     png_path = _out_path("--plot", args.plot, ".png")
     t0 = _time.perf_counter()
+    bar = None if args.no_progress else engine.NodeProgress.create("solve")
     try:
-        results, grid = engine.simulate(pset.params, load.force, stop, dt, n, gap)
+        results, grid = engine.simulate(pset.params, load.force, stop, dt, n, gap, progress=bar)
     except engine.InputError as exc:
         raise InputError(str(exc)) from None
     except SolverError as exc:
         print(f"cartilage-contact solve: solver failed: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if bar is not None:
+            bar.close()
     elapsed = _time.perf_counter() - t0
     with open(csv_path, "w", newline="", encoding="utf-8") as fh:
         engine.write_csv(results, fh)
@@ -381,14 +429,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a load case through the FMU with fmpy, write a CSV (and a figure)",
         description="Run a load case through the FMU (fmpy, FMI 2.0 co-simulation).  At each communication "
         "point t_n = n dt the load F(t_n) is set, the outputs read and the load held over the step.  "
-        "CSV columns: time,F,a,b,delta0,p_max,contact_area,valid (SI).",
+        "CSV columns: time,F,a,b,delta0,p_max,contact_area,valid,unloading (SI; flags 0/1).  The FMU follows the "
+        "thin-layer model through unloading (valid stays 1, unloading = 1 where K F = F + chi int F is below its "
+        "largest value so far); --closed-form-only continues the closed form instead, flagged by valid = 0.",
     )
     p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--stop", required=True, type=float, metavar="T", help="stop time [s]")
     p.add_argument("--dt", required=True, type=float, metavar="H", help="communication step [s]")
     p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
-    p.add_argument("--plot", metavar="PNG", help="figure of a, b, delta0, p_max vs time (valid = false shaded)")
+    p.add_argument(
+        "--plot", metavar="PNG", help="figure of a, b, delta0, p_max vs time (valid = false shaded; see --compare)"
+    )
+    p.add_argument(
+        "--closed-form-only",
+        action="store_true",
+        help="set the FMU parameter closed_form_only: the closed form continued through unloading, "
+        "flagged by valid = 0 (as a parameter file's closed_form_only = true)",
+    )
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="run the load case a second time with closed_form_only = true and draw it dashed in the --plot "
+        "figure, unloading shaded (the CSV stays the default run's)",
+    )
+    p.add_argument(
+        "--compare-csv", metavar="OUT", help="write the closed form continued (the second run) to this CSV too"
+    )
     p.add_argument("--fmu", choices=("python", "native"), default="python", help="which FMU (default: python)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
@@ -455,6 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--csv", required=True, metavar="OUT", help="output CSV")
     p.add_argument("--plot", metavar="PNG", help="figure of the load, a, b, delta0, p_max vs time")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar over the time steps")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser(

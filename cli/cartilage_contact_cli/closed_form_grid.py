@@ -56,9 +56,11 @@ class GridResult:
 def evaluate_at(const: DerivedConstants, load: StepLoad | RampLoad | TableLoad, T: float) -> GridResult:
     """All outputs at time T [s] under ``load`` for the parameter sets of ``const``.
 
-    Outputs are those of the FMU with the load at T applied (direct feedthrough):
-    a, b, delta0, contact_area from K F(T) (eqs. (8.6), (2.7Phb), (2.3Ph)), p_max the
-    centre pressure (eq. (8.13)), ``valid`` the monitor of DESIGN.md section 1.  A
+    Outputs are those of the FMU with ``closed_form_only = true`` and the load at T
+    applied (direct feedthrough): a, b, delta0, contact_area from K F(T) (eqs. (8.6),
+    (2.7Phb), (2.3Ph)), p_max the centre pressure (eq. (8.13)), ``valid`` the closed
+    form's own validity test (K F never below its largest value so far, the README's
+    "The model"); while ``valid`` is true they are also the default FMU's.  A
     :class:`~.inputs.TableLoad` is held between its samples (the FMU run with the
     samples as communication points); step and ramp loads are exact.
     """

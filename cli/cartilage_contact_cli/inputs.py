@@ -1,8 +1,10 @@
 """Reading what the user gives the command line: parameter sets and load histories.
 
 Parameters ``P`` are a preset name (:mod:`.presets`) or a TOML/JSON file keyed by
-the FMI parameter names of DESIGN.md section 2 (``body1.h = 2.2e-3``, SI units);
-keys left out keep the defaults of :class:`cartilage_contact.ContactParameters`.
+the FMU's parameter names (the README's table of FMU variables: ``body1.h =
+2.2e-3``, SI units, and the mode switches ``stop_when_invalid``,
+``closed_form_only``, ``history_nodes``); keys left out keep the defaults of
+:class:`cartilage_contact.ContactParameters` and of the FMU.
 Loads ``L`` are ``step:F0``, ``ramp:F1:T1`` or ``csv:FILE`` (columns ``time,F``).
 
 Everything here raises :class:`.errors.InputError` with a message that names the
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import tomllib
 from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters, ParameterError
+from cartilage_contact.history_field import DEFAULT_NODES, MAX_NODES, MIN_NODES
 
 from .errors import InputError, closest
 
@@ -38,8 +41,11 @@ __all__ = [
     "parse_times",
 ]
 
-#: Keys a parameter file may hold: the FMI parameters of DESIGN.md section 2.
-PARAMETER_KEYS: tuple[str, ...] = (*FMI_PARAMETER_NAMES, "stop_when_invalid")
+#: The FMU's Boolean parameters (mode switches) a parameter file may set.
+BOOLEAN_KEYS: tuple[str, ...] = ("stop_when_invalid", "closed_form_only")
+#: Keys a parameter file may hold: the FMU's parameters (the model's Reals, the
+#: Boolean switches, the Integer ``history_nodes``).
+PARAMETER_KEYS: tuple[str, ...] = (*FMI_PARAMETER_NAMES, *BOOLEAN_KEYS, "history_nodes")
 
 _FIELD = {name: name.replace(".", "_", 1) for name in FMI_PARAMETER_NAMES}
 
@@ -53,19 +59,33 @@ class ParameterSet:
     params : ContactParameters
         The model parameters (SI units), already validated.
     stop_when_invalid : bool
-        Value of the FMU's ``stop_when_invalid`` parameter.
+        Value of the FMU's ``stop_when_invalid`` parameter (acts only with
+        ``closed_form_only``).
     source : str
         ``"preset NAME"`` or the path of the file.
+    closed_form_only : bool
+        Value of the FMU's ``closed_form_only`` parameter: true gives the closed
+        form continued through unloading, flagged by ``valid``; false (default) the
+        thin-layer history field once the contact zone shrinks.
+    history_nodes : int
+        Value of the FMU's ``history_nodes`` parameter (radial nodes of the
+        history field).
     """
 
     params: ContactParameters
     stop_when_invalid: bool = False
     source: str = "defaults"
+    closed_form_only: bool = False
+    history_nodes: int = DEFAULT_NODES
 
-    def start_values(self) -> dict[str, float | bool]:
-        """All FMI parameters keyed by their FMI names, for the FMU."""
-        values: dict[str, float | bool] = dict(self.params.to_fmi())
+    def start_values(self) -> dict[str, float | bool | int]:
+        """All FMI parameters keyed by their FMI names, for the FMU (Reals, the
+        Booleans ``stop_when_invalid`` and ``closed_form_only``, the Integer
+        ``history_nodes``)."""
+        values: dict[str, float | bool | int] = dict(self.params.to_fmi())
         values["stop_when_invalid"] = self.stop_when_invalid
+        values["closed_form_only"] = self.closed_form_only
+        values["history_nodes"] = self.history_nodes
         return values
 
 
@@ -159,17 +179,27 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
         return f"{where}, line {line}" if line else where
 
     kwargs: dict[str, float] = {}
-    stop = False
+    switches: dict[str, bool] = {}
+    nodes = DEFAULT_NODES
     for key, value in values.items():
         if key not in PARAMETER_KEYS:
             raise InputError(
                 f"{loc(key)}: unknown parameter {key!r}{closest(key, PARAMETER_KEYS)}; "
                 f"valid names: {', '.join(PARAMETER_KEYS)}"
             )
-        if key == "stop_when_invalid":
+        if key in BOOLEAN_KEYS:
             if not isinstance(value, bool):
                 raise InputError(f"{loc(key)}: {key} = {value!r} must be a Boolean (true or false)")
-            stop = value
+            switches[key] = value
+            continue
+        if key == "history_nodes":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise InputError(
+                    f"{loc(key)}: {key} = {value!r} must be an integer (radial nodes of the history field)"
+                )
+            if not (MIN_NODES <= value <= MAX_NODES and value % 2 == 0):
+                raise InputError(f"{loc(key)}: {key} = {value!r} must be even and from {MIN_NODES} to {MAX_NODES}")
+            nodes = value
             continue
         number = _as_number(value)
         if number is None:
@@ -186,7 +216,7 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
         lines = [str(_key_line(text, k)) for k in names if text is not None and _key_line(text, k)]
         place = f"{where}, line {', '.join(lines)}" if lines else where
         raise InputError(f"{place}: {exc.name} = {exc.value!r}: {exc.rule}") from None
-    return ParameterSet(params=params, stop_when_invalid=stop, source=where)
+    return ParameterSet(params=params, source=where, history_nodes=nodes, **switches)
 
 
 def load_parameters(spec: str) -> ParameterSet:

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse
 
 __all__ = ["DPI", "SIZES", "plot_simulation", "plot_sweep", "plot_field", "invalid_spans", "save"]
@@ -36,7 +37,8 @@ def save(fig: Figure, path: Path) -> None:
 
 def invalid_spans(time: np.ndarray, valid: np.ndarray) -> list[tuple[float, float]]:
     """Time intervals [s] where ``valid`` is false: from the first invalid point to the
-    next communication point (or the last point)."""
+    next communication point (or the last point).  (Any flag: the spans where
+    ``unloading`` is true are ``invalid_spans(time, ~unloading)``.)"""
     spans = []
     n = len(time)
     i = 0
@@ -59,40 +61,69 @@ def _time_axis(time: np.ndarray) -> tuple[np.ndarray, str]:
     return time, "time [s]"
 
 
-def plot_simulation(cols: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """a, b, delta0 and p_max (and the load) against time, ``valid = false`` shaded."""
+def plot_simulation(
+    cols: dict[str, np.ndarray], path: Path, title: str, compare: dict[str, np.ndarray] | None = None
+) -> None:
+    """a, b, delta0 and p_max (and the load) against time.
+
+    Without ``compare``: ``valid = false`` shaded (only the closed form continued,
+    ``closed_form_only``, has such points).  With ``compare`` (columns of a second run
+    of the same load case, the closed form continued): that run dashed beside
+    ``cols`` (solid), a fifth panel with their relative difference, and the stretches
+    where ``cols["unloading"]`` is true shaded.
+    """
     fig = _figure("simulate")
     t, tlabel = _time_axis(cols["time"])
     scale = t[-1] / cols["time"][-1] if len(t) and cols["time"][-1] > 0 else 1.0
-    axes = fig.subplots(4, 1, sharex=True)
+    axes = fig.subplots(4 if compare is None else 5, 1, sharex=True)
     axes[0].plot(t, cols["F"], color="k")
     axes[0].set_ylabel("load F [N]")
-    axes[1].plot(t, cols["a"] * 1e3, label="a (along x1)")
-    axes[1].plot(t, cols["b"] * 1e3, label="b (along x2)")
+    axes[1].plot(t, cols["a"] * 1e3, color="tab:blue", label="a (along x1)")
+    axes[1].plot(t, cols["b"] * 1e3, color="tab:orange", label="b (along x2)")
     axes[1].set_ylabel("semi-axes [mm]")
-    axes[1].legend(loc="lower right")
     axes[2].plot(t, cols["delta0"] * 1e3, color="tab:green")
     axes[2].set_ylabel("approach δ0 [mm]")
     axes[3].plot(t, cols["p_max"] / 1e6, color="tab:red")
     axes[3].set_ylabel("peak pressure [MPa]")
-    axes[3].set_xlabel(tlabel)
-    spans = invalid_spans(cols["time"], np.asarray(cols["valid"], dtype=bool))
+    axes[-1].set_xlabel(tlabel)
+    if compare is None:
+        spans = invalid_spans(cols["time"], np.asarray(cols["valid"], dtype=bool))
+        shade, note = "tab:orange", "shaded: outside the closed form's validity (valid = false)"
+    else:
+        tc = compare["time"] * scale
+        dashed = {"ls": "--", "lw": 1.2}
+        axes[1].plot(tc, compare["a"] * 1e3, color="tab:blue", **dashed)
+        axes[1].plot(tc, compare["b"] * 1e3, color="tab:orange", **dashed)
+        axes[2].plot(tc, compare["delta0"] * 1e3, color="tab:green", **dashed)
+        axes[3].plot(tc, compare["p_max"] / 1e6, color="tab:red", **dashed)
+        modes = [
+            Line2D([], [], color="0.3", label="solid: thin-layer model (FMU default)"),
+            Line2D([], [], color="0.3", label="dashed: closed form continued (closed_form_only)", **dashed),
+        ]
+        fig.legend(handles=modes, loc="lower center", ncol=2, fontsize=9, frameon=False)
+        k = len(cols["time"])  # a refused step may have cut the default run short
+        for name, color, label in (
+            ("a", "tab:blue", "a"),
+            ("delta0", "tab:green", "δ0"),
+            ("p_max", "tab:red", "p_max"),
+        ):
+            ref, other = np.asarray(cols[name], dtype=float), np.asarray(compare[name], dtype=float)[:k]
+            rel = np.divide(other - ref, ref, out=np.zeros(k), where=ref > 0.0)
+            axes[4].plot(t[:k], 100.0 * rel, color=color, lw=1.0, label=label)
+        axes[4].set_ylabel("closed form cont.\n/ thin-layer − 1 [%]", fontsize=9)
+        axes[4].legend(loc="upper left", fontsize=8, ncol=3)
+        spans = invalid_spans(cols["time"], ~np.asarray(cols["unloading"], dtype=bool))
+        shade, note = "tab:purple", "shaded: unloading (K F below its largest value so far)"
+    axes[1].legend(loc="lower right", fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
         for lo, hi in spans:
-            ax.axvspan(lo * scale, hi * scale, color="tab:orange", alpha=0.25, lw=0)
+            ax.axvspan(lo * scale, hi * scale, color=shade, alpha=0.18, lw=0)
     if spans:
-        axes[0].text(
-            0.01,
-            0.92,
-            "shaded: outside the closed form's validity (valid = false)",
-            transform=axes[0].transAxes,
-            va="top",
-            fontsize=9,
-            color="tab:orange",
-        )
+        box = {"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1.5}
+        axes[0].text(0.01, 0.92, note, transform=axes[0].transAxes, va="top", fontsize=9, color=shade, bbox=box)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0 if compare is None else 0.03, 1.0, 1.0))
     save(fig, path)
 
 

@@ -5,7 +5,11 @@ The FMU is built once into a cache folder keyed by a hash of the sources
 ``~/.cache/cartilage-contact``) and driven with fmpy's :class:`fmpy.fmi2.FMU2Slave`:
 at each communication point ``t_n = n dt`` the load ``F(t_n)`` is set, the outputs are
 read (direct feedthrough: they reflect the new load) and the load is held over
-``[t_n, t_n + dt)`` by ``doStep`` (DESIGN.md section 3).
+``[t_n, t_n + dt)`` by ``doStep`` (the README's "Semantics" of the FMUs).
+
+Both kinds of FMU (pythonfmu and native) have the same variables and are driven
+the same way; the parameters of a :class:`~.inputs.ParameterSet` are set with
+``setReal``, ``setBoolean`` or ``setInteger`` after the type the FMU declares.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from .inputs import Load, ParameterSet
 
 __all__ = [
     "SIM_COLUMNS",
+    "FLAG_COLUMNS",
     "FMU_FILES",
     "cache_root",
     "ensure_fmu",
@@ -35,14 +40,17 @@ __all__ = [
     "write_csv",
 ]
 
-#: CSV header of ``simulate`` (FMI names, SI units).
-SIM_COLUMNS = ("time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid")
+#: CSV header of ``simulate`` (FMI names, SI units; ``valid`` and ``unloading`` 0/1).
+SIM_COLUMNS = ("time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid", "unloading")
+#: The Boolean columns of :data:`SIM_COLUMNS`.
+FLAG_COLUMNS = ("valid", "unloading")
 #: FMU file name of each kind of :func:`cartilage_contact_fmu.build.build_all`.
 FMU_FILES = {"python": "CartilageContact.fmu", "native": "CartilageContactNative.fmu"}
 
 
 class FMUStepError(RuntimeError):
-    """The FMU refused a step (e.g. ``stop_when_invalid`` and an invalid history);
+    """The FMU refused a step (e.g. ``closed_form_only`` and ``stop_when_invalid`` with a
+    load that makes the contact zone shrink);
     ``result`` holds the rows up to the refusal."""
 
     def __init__(self, message: str, result: SimulationResult):
@@ -162,6 +170,7 @@ class FMUInstance:
         md = read_model_description(str(fmu_path))
         self._vr = {v.name: v.valueReference for v in md.modelVariables}
         types = {v.name: v.type for v in md.modelVariables}
+        starts = _typed_start_values(pset, types, fmu_path)
         self._unzipdir = extract(str(fmu_path))
         self._fmu = FMU2Slave(
             guid=md.guid,
@@ -174,10 +183,11 @@ class FMUInstance:
             self._fmu.instantiate(loggingOn=False)
             self._instantiated = True
             self._fmu.setupExperiment(startTime=0.0, stopTime=stop)
-            reals = [(self._vr[k], float(v)) for k, v in pset.start_values().items() if types.get(k) == "Real"]
-            self._fmu.setReal([r for r, _ in reals], [v for _, v in reals])
-            if "stop_when_invalid" in self._vr:
-                self._fmu.setBoolean([self._vr["stop_when_invalid"]], [pset.stop_when_invalid])
+            setters = {"Real": self._fmu.setReal, "Boolean": self._fmu.setBoolean, "Integer": self._fmu.setInteger}
+            for kind, setter in setters.items():
+                items = [(self._vr[k], v) for k, (t, v) in starts.items() if t == kind]
+                if items:
+                    setter([r for r, _ in items], [v for _, v in items])
             self._fmu.enterInitializationMode()
             self._fmu.exitInitializationMode()
         except Exception:
@@ -185,15 +195,21 @@ class FMUInstance:
             raise
         self._vr_F = [self._vr["F"]]
         self._vr_out = [self._vr[n] for n in self.OUTPUTS]
-        self._vr_valid = [self._vr["valid"]]
+        self._vr_flags = [self._vr[n] for n in FLAG_COLUMNS]
 
     def set_load(self, F: float) -> None:
         """Set the input F [N] (held over the next step)."""
         self._fmu.setReal(self._vr_F, [float(F)])
 
+    def read(self) -> tuple[list[float], bool, bool]:
+        """``([a, b, delta0, p_max, contact_area], valid, unloading)`` now (SI)."""
+        valid, unloading = self._fmu.getBoolean(self._vr_flags)
+        return self._fmu.getReal(self._vr_out), bool(valid), bool(unloading)
+
     def outputs(self) -> tuple[list[float], bool]:
         """``([a, b, delta0, p_max, contact_area], valid)`` now (SI)."""
-        return self._fmu.getReal(self._vr_out), bool(self._fmu.getBoolean(self._vr_valid)[0])
+        values, valid, _ = self.read()
+        return values, valid
 
     def step(self, t: float, h: float) -> None:
         """``doStep(t, h)``; raises fmpy's ``FMICallException`` if the FMU refuses it."""
@@ -217,6 +233,22 @@ class FMUInstance:
         self.close()
 
 
+def _typed_start_values(pset: ParameterSet, types: dict[str, str], fmu_path: Path) -> dict[str, tuple[str, object]]:
+    """``{name: (FMI type, value)}`` of the parameters to set, after the types the FMU
+    declares.  A parameter the FMU does not declare is left out if it has its default
+    value; otherwise :class:`InputError` (an FMU of another version)."""
+    defaults = ParameterSet(pset.params).start_values()
+    convert = {"Real": float, "Boolean": bool, "Integer": int}
+    out: dict[str, tuple[str, object]] = {}
+    for name, value in pset.start_values().items():
+        kind = types.get(name)
+        if kind in convert:
+            out[name] = (kind, convert[kind](value))
+        elif value != defaults[name]:
+            raise InputError(f"{name} = {value!r}: the FMU {fmu_path.name} has no such parameter")
+    return out
+
+
 def run_fmu(
     fmu_path: Path,
     pset: ParameterSet,
@@ -234,37 +266,42 @@ def run_fmu(
     times = communication_points(stop, dt)
     loads = np.asarray(load.force(times), dtype=float)
     rows = np.zeros((len(times), 6))
-    valid = np.zeros(len(times), dtype=bool)
+    flags = np.zeros((len(times), 2), dtype=bool)
     with FMUInstance(fmu_path, pset, stop=float(times[-1])) as inst:
         for n, t in enumerate(times):
             inst.set_load(loads[n])
             rows[n, 0] = loads[n]
-            rows[n, 1:], valid[n] = inst.outputs()
+            rows[n, 1:], flags[n, 0], flags[n, 1] = inst.read()
             if n + 1 < len(times):
                 try:
                     inst.step(t, times[n + 1] - t)
                 except Exception as exc:  # fmpy raises FMICallException on a refused step
-                    cols = _columns(times[: n + 1], rows[: n + 1], valid[: n + 1])
+                    cols = _columns(times[: n + 1], rows[: n + 1], flags[: n + 1])
                     message = f"the FMU refused the step at t = {t:g} s ({exc})"
                     raise FMUStepError(message, SimulationResult(cols)) from None
             if progress is not None and (n + 1) % 1000 == 0:
                 progress(1000)
-    return SimulationResult(_columns(times, rows, valid))
+    return SimulationResult(_columns(times, rows, flags))
 
 
-def _columns(times: np.ndarray, rows: np.ndarray, valid: np.ndarray) -> dict[str, np.ndarray]:
+def _columns(times: np.ndarray, rows: np.ndarray, flags: np.ndarray) -> dict[str, np.ndarray]:
     cols = {"time": times, "F": rows[:, 0], "a": rows[:, 1], "b": rows[:, 2], "delta0": rows[:, 3]}
-    cols.update({"p_max": rows[:, 4], "contact_area": rows[:, 5], "valid": valid})
+    cols.update({"p_max": rows[:, 4], "contact_area": rows[:, 5], "valid": flags[:, 0], "unloading": flags[:, 1]})
     return cols
 
 
 def write_csv(path: Path, result: SimulationResult) -> None:
-    """Write the rows with the header :data:`SIM_COLUMNS` (round-trip precision)."""
+    """Write the rows with the header :data:`SIM_COLUMNS` (round-trip precision, the
+    flags :data:`FLAG_COLUMNS` as 0/1)."""
     cols = result.columns
     tmp = path.with_name(f".{path.name}.tmp")
+
+    def text(name: str) -> list[str]:
+        if name in FLAG_COLUMNS:
+            return ["1" if v else "0" for v in cols[name].tolist()]
+        return list(map(repr, cols[name].tolist()))
+
     with open(tmp, "w", encoding="utf-8", newline="") as f:
         f.write(",".join(SIM_COLUMNS) + "\n")
-        text = [list(map(repr, cols[name].tolist())) for name in SIM_COLUMNS[:-1]]
-        text.append(["1" if v else "0" for v in cols["valid"].tolist()])
-        f.writelines(",".join(row) + "\n" for row in zip(*text, strict=True))
+        f.writelines(",".join(row) + "\n" for row in zip(*map(text, SIM_COLUMNS), strict=True))
     os.replace(tmp, path)

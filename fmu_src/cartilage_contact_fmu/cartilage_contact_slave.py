@@ -2,16 +2,18 @@
 
 Thin on purpose: every number comes from :mod:`cartilage_contact`
 (:class:`~cartilage_contact.ContactParameters` -> ``.derived()`` ->
-:class:`~cartilage_contact.LoadHistory`).  This module only registers the
-variables of :data:`cartilage_contact_fmu.interface.VARIABLES` (value
-reference = index), checks inputs, logs, and keeps the FMU state.
+:class:`~cartilage_contact.contact_history.ContactHistory`: the closed form
+while the contact zone grows, the history field once it has shrunk).  This
+module only registers the variables of
+:data:`cartilage_contact_fmu.interface.VARIABLES` (value reference = index),
+checks inputs, logs, and keeps the FMU state.
 
-Behaviour (DESIGN.md section 3)
--------------------------------
+Behaviour (the README's "FMU semantics")
+----------------------------------------
 * Outputs have direct feedthrough: they are computed lazily from
-  ``LoadHistory.outputs(F)`` for the load set last, so values read after
+  ``ContactHistory.outputs(F)`` for the load set last, so values read after
   ``fmi2SetReal(F)`` and before ``fmi2DoStep`` reflect the new F.
-* ``fmi2DoStep(t, h)`` holds F on ``[t, t + h)``: ``LoadHistory.step(F, h)``.
+* ``fmi2DoStep(t, h)`` holds F on ``[t, t + h)``: ``ContactHistory.step(F, h)``.
   A step size ``h <= 0`` (or not finite) is refused with an error message
   naming it (FMI 2.0 requires ``communicationStepSize > 0``), and so is a
   ``currentCommunicationPoint`` that is not the end of the last step (to
@@ -24,10 +26,13 @@ Behaviour (DESIGN.md section 3)
   of the outputs fail with an error naming F (``fmi2Fatal`` from the
   pythonfmu 0.7.0 wrapper, see below) instead of reporting ``inf``.
 * F < 0: zero contact outputs; one warning per stretch of negative loads.
-* The first step whose load application decreases K F turns ``valid`` false
-  with one warning; with ``stop_when_invalid = true`` that step is refused
-  instead (error message, state not advanced).
-* Invalid parameters: ``fmi2ExitInitializationMode`` logs an error naming the
+* ``closed_form_only = true``: the first step whose load puts K F below its
+  largest value so far turns ``valid`` false with one warning; with
+  ``stop_when_invalid = true`` that step is refused instead (error message,
+  state not advanced).  Default: ``valid`` stays true, ``unloading`` tells
+  where the history field answers.
+* Invalid parameters (including ``history_nodes``):
+  ``fmi2ExitInitializationMode`` logs an error naming the
   parameter and the rule, then fails through :meth:`CartilageContact._fail`:
   the pythonfmu 0.7.0 wrapper turns a Python exception into ``fmi2Fatal`` (it
   has no path to ``fmi2Error`` there; a returned ``False`` is ignored), and
@@ -40,13 +45,16 @@ Behaviour (DESIGN.md section 3)
 * pythonfmu forwards log messages only when logging is on
   (``loggingOn`` at instantiation or ``fmi2SetDebugLogging``).
 
-FMU state (``fmi2GetFMUstate`` / serialization) holds the whole internal
-state: the load F set last, the load held last, the parameters, the start
-time, the :class:`~cartilage_contact.HistoryState` fields (``time``, ``F_int``,
-``KF_end``, ``p_centre``, ``KF_applied``, ``valid``) and the two warning
-flags.  ``p_centre`` is the centre pressure ``P_c = p0 - chi J``; it is
-equivalent to ``J = (p0(K F_end) - P_c)/chi`` (eq. (8.13)), stored instead of
-J because ``p0 - chi J`` cancels digits once ``chi t >> 1``.
+FMU state (``fmi2GetFMUstate`` / serialization, format
+:data:`STATE_FORMAT`) holds the whole internal state: the load F set last,
+the load held last, the parameters, the start time, the closed-form
+:class:`~cartilage_contact.HistoryState` fields (``time``, ``F_int``,
+``KF_end``, ``p_centre``, ``KF_max``, ``valid``), the history field
+(``dr``, ``I``, ``P`` at every radial node, the load and approach they belong
+to, whether the zone has shrunk) and the two warning flags.  ``p_centre`` is
+the centre pressure ``P_c = p0 - chi J`` of the closed form, stored instead
+of J because ``p0 - chi J`` cancels digits once ``chi t >> 1``.  States of the
+earlier format (without the history) are refused with a message saying so.
 """
 
 from __future__ import annotations
@@ -56,18 +64,21 @@ import json
 import math
 from typing import Any, NoReturn
 
-from cartilage_contact import ContactOutputs, ContactParameters, HistoryState, LoadHistory, ParameterError
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+import numpy as np
+from cartilage_contact import ContactOutputs, ContactParameters, HistoryState
+from cartilage_contact.contact_history import ContactHistory, ContactState, FieldError
+from cartilage_contact.history_field import FieldState
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from cartilage_contact_fmu.interface import MODEL_NAME, VARIABLES
 
 #: Tag of the serialized FMU state (bumped when its layout changes).
-STATE_FORMAT = "CartilageContact/fmu-state/1"
+STATE_FORMAT = "CartilageContact/fmu-state/2"
 
 _REAL_PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter" and v.type == "Real")
 _SETTABLE = (Fmi2Causality.input, Fmi2Causality.parameter)
-_HISTORY_FIELDS = ("time", "F_int", "KF_end", "p_centre", "KF_applied", "valid")
+_HISTORY_FIELDS = ("time", "F_int", "KF_end", "p_centre", "KF_max", "valid")
 #: Outputs while the parameters are invalid (before a successful initialization).
 _NO_CONTACT = ContactOutputs(a=0.0, b=0.0, delta0=0.0, p_max=0.0, contact_area=0.0, valid=True, KF=0.0)
 
@@ -90,8 +101,8 @@ class CartilageContact(Fmi2Slave):
         self._F_held = 0.0
         self._par: dict[str, Any] = {v.name: v.start for v in VARIABLES if v.causality == "parameter"}
         self._start_time = 0.0
-        self._history: LoadHistory | None = None
-        self._provisional: LoadHistory | None = None
+        self._history: ContactHistory | None = None
+        self._provisional: ContactHistory | None = None
         self._out = None
         self._negative_warned = False
         self._invalid_warned = False
@@ -103,9 +114,11 @@ class CartilageContact(Fmi2Slave):
         # getter tables for the fast get_real / get_boolean below
         self._real_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Real)}
         self._boolean_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Boolean)}
+        self._integer_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Integer)}
         settable = {vr: var for vr, var in self.vars.items() if var.causality in _SETTABLE}
         self._real_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Real)}
         self._boolean_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Boolean)}
+        self._integer_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Integer)}
 
     # ----------------------------------------------------------- registration
     def _make_variable(self, v):
@@ -128,7 +141,7 @@ class CartilageContact(Fmi2Slave):
             getter, setter = (lambda name=name: self._constant(name)), None
         else:  # outputs with feedthrough of F
             getter, setter = (lambda name=name: getattr(self._outputs(), name)), None
-        cls = Real if v.type == "Real" else Boolean
+        cls = {"Real": Real, "Boolean": Boolean, "Integer": Integer}[v.type]
         return cls(name, getter=getter, setter=setter, **kwargs)
 
     # ------------------------------------------------------------ set / get
@@ -172,10 +185,21 @@ class CartilageContact(Fmi2Slave):
             setter(bool(value))
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        self._fail("fmi2GetInteger: this FMU has no Integer variables")
+        """As :meth:`Fmi2Slave.get_integer`, through a table."""
+        getters = self._integer_getters
+        try:
+            return [int(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            self._fail(f"fmi2GetInteger: value reference {exc.args[0]} is not an Integer of this FMU")
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        self._fail("fmi2SetInteger: this FMU has no Integer variables")
+        """As :meth:`Fmi2Slave.set_integer`, refusing what is not a settable Integer."""
+        setters = self._integer_setters
+        for vr, value in zip(vrs, values, strict=True):
+            setter = setters.get(vr)
+            if setter is None:
+                self._fail(f"fmi2SetInteger: value reference {vr} is not a settable Integer of this FMU")
+            setter(int(value))
 
     def get_string(self, vrs: list[int]) -> list[str]:
         self._fail("fmi2GetString: this FMU has no String variables")
@@ -215,7 +239,19 @@ class CartilageContact(Fmi2Slave):
     def _parameters(self) -> ContactParameters:
         return ContactParameters.from_fmi({name: self._par[name] for name in _REAL_PARAMETERS})
 
-    def _current_history(self) -> LoadHistory | None:
+    def _new_history(self, state: ContactState | None = None) -> ContactHistory:
+        """A :class:`ContactHistory` for the parameters set (raises
+        :class:`ParameterError` or :class:`ValueError` naming a bad one)."""
+        const = self._parameters().derived()
+        return ContactHistory(
+            const,
+            closed_form_only=self._par["closed_form_only"],
+            nodes=self._par["history_nodes"],
+            state=state,
+            time=self._start_time,
+        )
+
+    def _current_history(self) -> ContactHistory | None:
         """The load history; before initialization a provisional one built
         from the parameters set so far, ``None`` while they are invalid."""
         history = self._history
@@ -223,10 +259,9 @@ class CartilageContact(Fmi2Slave):
             history = self._provisional
             if history is None:
                 try:
-                    const = self._parameters().derived()
-                except ParameterError:
+                    history = self._provisional = self._new_history()
+                except ValueError:  # ParameterError included
                     return None
-                history = self._provisional = LoadHistory(const, HistoryState(time=self._start_time))
         return history
 
     def _outputs(self) -> ContactOutputs:
@@ -251,7 +286,7 @@ class CartilageContact(Fmi2Slave):
 
     def _F_int(self) -> float:
         history = self._current_history()
-        return 0.0 if history is None else history.state.F_int
+        return 0.0 if history is None else history.closed.state.F_int
 
     def _constant(self, name: str) -> float:
         """A derived constant; 0 while the parameters are invalid (never NaN)."""
@@ -266,12 +301,12 @@ class CartilageContact(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            const = self._parameters().derived()
-        except ParameterError as exc:
+            history = self._new_history()
+        except ValueError as exc:  # ParameterError included
             self._fail(f"initialization refused: {exc}")
         except Exception as exc:  # noqa: BLE001 - see _fail
             self._fail(f"initialization failed: {exc!r}")
-        self._history = LoadHistory(const, HistoryState(time=self._start_time))
+        self._history = history
         self._provisional = None
         self._out = None
 
@@ -294,7 +329,8 @@ class CartilageContact(Fmi2Slave):
                 Fmi2Status.error,
             )
             return False
-        expected = history.state.time
+        closed = history.closed
+        expected = closed.state.time
         if not abs(current_time - expected) <= 1e-9 * (1.0 + abs(expected)):  # also refuses a NaN time
             self.log(
                 f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s, expected {expected!r} s "
@@ -306,24 +342,29 @@ class CartilageContact(Fmi2Slave):
         if not math.isfinite(F):
             self.log(f"load F = {F!r} N at t = {current_time!r} s is not finite: step refused", Fmi2Status.error)
             return False
-        state = history.state
-        leaves_validity = state.valid and not history.application_is_valid(F)
+        history_state_before = history.state
+        state = closed.state
+        leaves_validity = history.closed_form_only and state.valid and not closed.application_is_valid(F)
         if leaves_validity:
             detail = (
-                f"applying F = {F!r} N at t = {current_time!r} s decreases K F from {state.KF_applied!r} N "
-                f"to {history.KF_now(F)!r} N: the contact zone would shrink, outside the closed form's "
-                "validity (dF/dt + chi F >= 0)"
+                f"applying F = {F!r} N at t = {current_time!r} s puts K F = {closed.KF_now(F)!r} N below its "
+                f"largest value so far, {state.KF_max!r} N: the contact zone shrinks, outside the closed "
+                "form's validity (closed_form_only = true)"
             )
             if self._par["stop_when_invalid"]:
                 self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
                 return False
-        new = history.step(F, step_size)
-        if not (math.isfinite(new.F_int) and math.isfinite(new.KF_end) and math.isfinite(new.p_centre)):
-            history.state = state
+        try:
+            new = history.step(F, step_size)
+        except FieldError as exc:
+            self.log(f"at t = {current_time!r} s with F = {F!r} N: {exc}; step refused", Fmi2Status.error)
+            return False
+        field = new.field
+        if field is not None and not (math.isfinite(new.field_delta0) and np.isfinite(field.I).all()):
+            history.state = history_state_before
             self.log(
-                f"load F = {F!r} N held for {step_size!r} s from t = {current_time!r} s overflows the load "
-                f"history (int F = {new.F_int!r} N.s, K F = {new.KF_end!r} N, P_c = {new.p_centre!r} Pa): "
-                "step refused",
+                f"load F = {F!r} N held for {step_size!r} s from t = {current_time!r} s overflows the "
+                "history field: step refused",
                 Fmi2Status.error,
             )
             return False
@@ -354,13 +395,19 @@ class CartilageContact(Fmi2Slave):
             "parameters": dict(self._par),
             "start_time": self._start_time,
             "initialized": history is not None,
-            "history": None if history is None else {k: getattr(history.state, k) for k in _HISTORY_FIELDS},
+            "history": None if history is None else _history_to_dict(history.state),
             "negative_warned": self._negative_warned,
             "invalid_warned": self._invalid_warned,
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            found = state.get("format") if isinstance(state, dict) else None
+            if isinstance(found, str) and found.startswith("CartilageContact/fmu-state/"):
+                self._fail(
+                    f"fmi2SetFMUstate: an FMU state of format {found} (another version of this FMU) cannot be "
+                    f"restored: this FMU reads {STATE_FORMAT}, whose state also carries the unloading history"
+                )
             reason = state.get("error", "") if isinstance(state, dict) else ""
             self._fail(f"fmi2SetFMUstate: not a {STATE_FORMAT} FMU state {reason}".rstrip())
         try:  # build everything first: a bad state leaves the instance as it was
@@ -371,13 +418,12 @@ class CartilageContact(Fmi2Slave):
             flags = {name: bool(state[name]) for name in ("negative_warned", "invalid_warned")}
             history = None
             if state["initialized"]:
-                fields = {k: float(state["history"][k]) for k in _HISTORY_FIELDS if k != "valid"}
-                for k, value in fields.items():
-                    if not math.isfinite(value):
-                        raise ValueError(f"history field {k} = {value!r} is not finite")
-                fields["valid"] = bool(state["history"]["valid"])
-                const = ContactParameters.from_fmi({name: par[name] for name in _REAL_PARAMETERS}).derived()
-                history = LoadHistory(const, HistoryState(**fields))
+                saved_par, saved_start = self._par, self._start_time
+                self._par, self._start_time = par, values["start_time"]
+                try:
+                    history = self._new_history(_history_from_dict(state["history"]))
+                finally:
+                    self._par, self._start_time = saved_par, saved_start
         except Exception as exc:  # noqa: BLE001 - see _fail
             self._fail(f"fmi2SetFMUstate: invalid {STATE_FORMAT} FMU state: {exc!r}")
         self._par = par
@@ -402,3 +448,47 @@ class CartilageContact(Fmi2Slave):
         if not isinstance(decoded, dict):
             return {"format": None, "error": "(not a JSON object)"}
         return decoded
+
+
+def _history_to_dict(state: ContactState) -> dict[str, Any]:
+    """The JSON-ready form of a :class:`ContactState` (floats exact through repr)."""
+    out: dict[str, Any] = {k: getattr(state.closed, k) for k in _HISTORY_FIELDS}
+    field = state.field
+    out["field"] = None if field is None else {"dr": field.dr, "I": field.I.tolist(), "P": field.P.tolist()}
+    out["field_load"] = state.field_load
+    out["field_delta0"] = state.field_delta0
+    out["has_unloaded"] = state.has_unloaded
+    return out
+
+
+def _finite(name: str, value: Any) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"history field {name} = {value!r} is not finite")
+    return value
+
+
+def _history_from_dict(data: dict[str, Any]) -> ContactState:
+    """Inverse of :func:`_history_to_dict`; a field that is not finite (or a
+    negative pressure, history or spacing) raises :class:`ValueError` naming it."""
+    fields: dict[str, Any] = {k: _finite(k, data[k]) for k in _HISTORY_FIELDS if k != "valid"}
+    fields["valid"] = bool(data["valid"])
+    field = None
+    if data["field"] is not None:
+        raw = data["field"]
+        dr = _finite("dr", raw["dr"])
+        I = np.array(raw["I"], dtype=float)  # noqa: E741
+        P = np.array(raw["P"], dtype=float)
+        for name, arr in (("I", I), ("P", P)):
+            if arr.ndim != 1 or not np.isfinite(arr).all() or (arr < 0.0).any():
+                raise ValueError(f"history field {name} must be a list of finite values >= 0")
+        if dr < 0.0 or I.shape != P.shape:
+            raise ValueError(f"history field dr = {dr!r} < 0 or I and P of different lengths")
+        field = FieldState(dr, I, P)
+    return ContactState(
+        HistoryState(**fields),
+        field,
+        _finite("field_load", data["field_load"]),
+        _finite("field_delta0", data["field_delta0"]),
+        bool(data["has_unloaded"]),
+    )

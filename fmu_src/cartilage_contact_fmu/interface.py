@@ -1,4 +1,4 @@
-"""The FMI interface of every CartilageContact FMU (DESIGN.md section 2).
+"""The FMI interface of every CartilageContact FMU (the README's "Variables").
 
 Declarations only, no behaviour: the order of :data:`VARIABLES` is the order
 of registration, hence the value references (0, 1, 2, ...), shared by the
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from cartilage_contact.history_field import DEFAULT_NODES as HISTORY_NODES
 from cartilage_contact.parameters import DEFAULT_PARAMETERS
 
 MODEL_NAME = "CartilageContact"
@@ -35,7 +36,7 @@ UNITS: dict[str, dict[str, int]] = {
 class Variable:
     """One FMI scalar variable.
 
-    ``type`` is ``"Real"`` or ``"Boolean"``; ``start`` is the default for
+    ``type`` is ``"Real"``, ``"Integer"`` or ``"Boolean"``; ``start`` is the default for
     inputs and parameters (``None`` for calculated values); ``depends_on_F``
     marks outputs with direct feedthrough of the input F.
     """
@@ -61,7 +62,7 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("b", "Real", "output", "continuous", "m", None, "other semi-axis of the contact ellipse, b = s a", depends_on_F=True),
     Variable("p_max", "Real", "output", "continuous", "Pa", None, "peak contact pressure (ellipse centre), eq. (8.13)", depends_on_F=True),
     Variable("contact_area", "Real", "output", "continuous", "m2", None, "contact area pi a b", depends_on_F=True),
-    Variable("valid", "Boolean", "output", "discrete", None, None, "false once the load history has left the closed form's validity (K F decreased)", depends_on_F=True),
+    Variable("valid", "Boolean", "output", "discrete", None, None, "true while the outputs are the model's answer (closed_form_only: false once K F fell below its largest value)", depends_on_F=True),
     Variable("F_int", "Real", "local", "continuous", "N.s", None, "internal state int_0^t F dtau", initial="calculated"),
     Variable("body1.R1", "Real", "parameter", "fixed", "m", _P.body1_R1, "body 1 principal radius along x1 (negative = concave, inf = flat)"),
     Variable("body1.R2", "Real", "parameter", "fixed", "m", _P.body1_R2, "body 1 principal radius along x2 (negative = concave, inf = flat)"),
@@ -81,6 +82,9 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("m", "Real", "calculatedParameter", "fixed", "Pa/m3", None, "layer modulus (h1^3/(3 mu1) + h2^3/(3 mu2))^-1, eq. (1.10)", initial="calculated"),
     Variable("psi", "Real", "parameter", "fixed", "rad", _P.psi, "angle from body 1's x1 axis to body 2's x1 axis (0 = aligned)"),
     Variable("theta", "Real", "output", "discrete", "rad", None, "angle from body 1's x1 axis to the a axis of the contact ellipse, in [-pi/4, pi/4]"),
+    Variable("closed_form_only", "Boolean", "parameter", "fixed", None, False, "true: the closed form continued through unloading, flagged by valid; false: unloading follows the thin-layer model"),
+    Variable("unloading", "Boolean", "output", "discrete", None, None, "true while K F is below its largest value so far: the zone lies inside its largest extent", depends_on_F=True),
+    Variable("history_nodes", "Integer", "parameter", "fixed", None, HISTORY_NODES, "radial nodes of the unloading history field (even, 32 to 4096)"),
 )
 # fmt: on
 

@@ -116,7 +116,10 @@ def _scalar_variable(v: Variable, value_reference: int) -> ET.Element:
     elif v.type == "Boolean":
         if needs_start:
             type_attrib["start"] = "true" if v.start else "false"
-    else:  # pragma: no cover - the interface has Reals and Booleans only
+    elif v.type == "Integer":
+        if needs_start:
+            type_attrib["start"] = str(int(v.start))
+    else:  # pragma: no cover - the interface has Reals, Integers and Booleans only
         raise ValueError(f"unsupported type {v.type} of {v.name}")
     ET.SubElement(element, v.type, type_attrib)
     return element

@@ -56,9 +56,9 @@ __all__ = [
 #: File name of the native FMU.
 NATIVE_FMU_FILENAME = f"{NATIVE_MODEL_NAME}.fmu"
 #: Compilation units, in the order given to the compiler and in ``<SourceFiles>``.
-NATIVE_SOURCES = ("cc_fmi2.c", "cc_model.c")
+NATIVE_SOURCES = ("cc_fmi2.c", "cc_model.c", "cc_field.c")
 #: Hand-written headers shipped with the sources.
-NATIVE_HEADERS = ("cc_model.h",)
+NATIVE_HEADERS = ("cc_model.h", "cc_field.h")
 #: Gauss-Legendre rules used by the model package (``creep_kernel_G`` and
 #: ``linear_p0_increment``).
 GAUSS_ORDERS = (2, 3, 5, 10, 16)
@@ -161,6 +161,8 @@ def _interface_header(guid: str) -> str:
             continue
         if v.type == "Boolean":
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {1 if v.start else 0}")
+        elif v.type == "Integer":
+            lines.append(f"#define CC_START_{_c_identifier(v.name)} {int(v.start)}")
         else:
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {_c_double(v.start)} /* {v.start!r} */")
     names = ", ".join(f'"{v.name}"' for v in VARIABLES)

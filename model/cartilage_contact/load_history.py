@@ -2,7 +2,7 @@
 
 Between communication points the load is held, ``F(tau) = F_n`` on
 ``[t_n, t_n + h)``, so ``K F`` grows linearly and the closed form needs two
-running quantities (DESIGN.md section 3):
+running quantities (README, "Exact stepping"):
 
 * ``F_int = int_0^t F dtau`` [N s], exact for a held load;
 * the peak pressure at the ellipse centre, eq. (8.13),
@@ -102,8 +102,10 @@ class ContactOutputs(NamedTuple):
 
     ``a``, ``b`` [m] semi-axes along x1, x2; ``delta0`` [m] approach;
     ``p_max`` [Pa] peak pressure (ellipse centre, eq. (8.13));
-    ``contact_area`` [m2]; ``valid``: the history is inside the closed form's
-    validity (K F never decreased); ``KF`` [N] the value of K F used.
+    ``contact_area`` [m2]; ``valid``: the outputs are the model's answer
+    (closed form: K F never fell below its largest value so far); ``KF`` [N]
+    the value of K F used; ``unloading``: K F is below its largest value so
+    far, the zone inside its largest extent.
     """
 
     a: float
@@ -113,6 +115,7 @@ class ContactOutputs(NamedTuple):
     contact_area: float
     valid: bool
     KF: float
+    unloading: bool = False
 
 
 class HistoryState(NamedTuple):
@@ -128,17 +131,17 @@ class HistoryState(NamedTuple):
         ``K F`` [N] at ``time`` with the load of the last step still held.
     p_centre : float
         ``P_c = p0 - chi J`` [Pa] at ``time`` with that load still held.
-    KF_applied : float
-        ``K F`` [N] when the last load was applied (validity monitor).
+    KF_max : float
+        Largest ``K F`` [N] so far, at any instant (the zone's largest extent).
     valid : bool
-        False once ``K F`` at an application fell below the previous one.
+        False once ``K F`` fell below ``KF_max`` (the zone shrank).
     """
 
     time: float = 0.0
     F_int: float = 0.0
     KF_end: float = 0.0
     p_centre: float = 0.0
-    KF_applied: float = 0.0
+    KF_max: float = 0.0
     valid: bool = True
 
     def J(self, const: DerivedConstants) -> float:
@@ -184,10 +187,16 @@ class LoadHistory:
         return max(F, 0.0) + self.const.chi * self.state.F_int
 
     def application_is_valid(self, F: float) -> bool:
-        """Would applying F now keep the history valid? (DESIGN.md section 1:
-        ``F_{n+1} + chi I_{n+1} >= F_n + chi I_n``)."""
+        """Would applying F now keep the history valid?  K F must not fall below
+        its largest value so far, whatever the communication steps were
+        (eq. (1.15): the zone never shrinks)."""
         st = self.state
-        return st.valid and self.KF_now(F) >= st.KF_applied * (1.0 - VALIDITY_RTOL)
+        return st.valid and not self.shrinks(F)
+
+    def shrinks(self, F: float) -> bool:
+        """Does applying F now put ``K F`` below its largest value so far (by more
+        than :data:`VALIDITY_RTOL`), i.e. the zone inside its largest extent?"""
+        return self.KF_now(F) < self.state.KF_max * (1.0 - VALIDITY_RTOL)
 
     def centre_pressure_now(self, F: float) -> float:
         """``P_c = p0 - chi J`` [Pa] with load F applied now (eq. (8.13))."""
@@ -203,15 +212,16 @@ class LoadHistory:
         c = self.const
         load = F if F > 0.0 else 0.0
         KF = load + c.chi * st.F_int
-        valid = st.valid and KF >= st.KF_applied * (1.0 - VALIDITY_RTOL)
+        valid = st.valid and KF >= st.KF_max * (1.0 - VALIDITY_RTOL)
         p_now = st.p_centre + (_p0(KF, c) - _p0(st.KF_end, c))
         return load, KF, valid, p_now
 
     def outputs(self, F: float) -> ContactOutputs:
         """Outputs with load F applied now [SI].  ``F <= 0``: no contact."""
         load, KF, valid, p_now = self._applied(F)
+        unloading = KF < self.state.KF_max * (1.0 - VALIDITY_RTOL)
         if load == 0.0:
-            return ContactOutputs(0.0, 0.0, 0.0, 0.0, 0.0, valid, KF)
+            return ContactOutputs(0.0, 0.0, 0.0, 0.0, 0.0, valid, KF, unloading)
         c = self.const
         a = math.cbrt(math.sqrt(KF / c.C))
         b = c.s * a
@@ -223,6 +233,7 @@ class LoadHistory:
             math.pi * a * b,
             valid,
             KF,
+            unloading,
         )
 
     def step(self, F: float, h: float) -> HistoryState:
@@ -254,7 +265,7 @@ class LoadHistory:
                 f"load F = {F!r} N held for h = {h!r} s leaves the floating-point range "
                 f"(int F = {F_int!r} N s, K F = {KF_end!r} N, P_c = {p_end!r} Pa)"
             )
-        self.state = HistoryState(st.time + h, F_int, KF_end, p_end, Y0, valid)
+        self.state = HistoryState(st.time + h, F_int, KF_end, p_end, max(st.KF_max, Y0, KF_end), valid)
         return self.state
 
     def reset(self, time: float = 0.0) -> None:
@@ -279,11 +290,10 @@ class LoadHistory:
         to rounding by :func:`linear_p0_increment`.  Where ``F(tau) < 0`` the
         load is taken as 0 (the step is split at the zero crossing).
 
-        Validity (DESIGN.md section 1): the application of ``F0`` is checked as
-        in :meth:`step`, and K F must not decrease within the step (by more
-        than :data:`VALIDITY_RTOL`).  The load is applied continuously, so the
-        next application is compared with K F at the end of this step
-        (``KF_applied = KF_end``).
+        Validity (eq. (1.15)): the application of ``F0`` is checked as in
+        :meth:`step`, and K F must not decrease within the step (by more than
+        :data:`VALIDITY_RTOL`); ``KF_max`` takes in the largest K F within the
+        step (a maximum where ``dF/dt + chi F`` changes sign).
         """
         if not (math.isfinite(F0) and math.isfinite(dFdt)):
             raise ValueError(f"load F0 = {F0!r} N and its rate dFdt = {dFdt!r} N/s must be finite")
@@ -301,6 +311,7 @@ class LoadHistory:
         cuts = [0.0, t_cross, h] if 0.0 < t_cross < h else [0.0, h]
         n_cuts = len(cuts) - 1
         drop_ok = True
+        KF_top = max(st.KF_max, max(F0, 0.0) + chi * F_int)
         for j in range(n_cuts):
             ta, tb = cuts[j], cuts[j + 1]
             L = tb - ta
@@ -323,6 +334,7 @@ class LoadHistory:
                         peak = Y0 + tv * (c1 + c2 * tv)
                     if peak - KF_b > VALIDITY_RTOL * peak:
                         drop_ok = False
+                    KF_top = max(KF_top, peak)
                 F_int = F_int_new
             else:
                 p = math.exp(-chi * L) * p
@@ -338,7 +350,7 @@ class LoadHistory:
             F_int=F_int,
             KF_end=KF_end,
             p_centre=p,
-            KF_applied=KF_end,
+            KF_max=max(KF_top, KF_end),
             valid=valid and drop_ok,
         )
         return self.state

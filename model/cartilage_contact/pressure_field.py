@@ -45,7 +45,7 @@ in rho for every admissible history, and ``max P = P(0, 0, t)`` (eq. (8.13)),
 the FMU's ``p_max``.
 
 Validity: the field is the solution only while ``K F`` never decreases
-(``dF/dt + chi F >= 0``, DESIGN.md section 1).  The evaluation checks this on
+(``dF/dt + chi F >= 0``, eq. (1.15)).  The evaluation checks this on
 its time mesh and raises :class:`ValueError` otherwise.  A held load that
 steps *down* makes ``K F`` jump down, so held histories must be non-decreasing
 (the FMU's monitor, which compares ``K F`` at applications only, is weaker).
@@ -215,7 +215,7 @@ class SampledLoad(LoadPath):
         Loads [N] >= 0 at those times.
     interpolation : {"hold", "linear"}
         ``"hold"``: F = F_i on ``[t_i, t_{i+1})`` (the FMI 2.0 co-simulation
-        master's semantics without input derivatives, DESIGN.md section 3:
+        master's semantics without input derivatives (README, "Semantics"):
         the load set before ``doStep(t_i, h)`` holds over the step).
         ``"linear"``: F piecewise linear through the samples.
         In both cases F = 0 before ``times[0]`` and F = ``loads[-1]`` after
@@ -725,7 +725,7 @@ def _check_monotone(seq: np.ndarray, when: np.ndarray, KF_t: float) -> None:
         raise ValueError(
             f"K F decreases near t = {when[i + 1]:.6g} s (from {seq[i]:.6g} N to {seq[i + 1]:.6g} N): the "
             "closed-form pressure field needs a contact zone that never shrinks, dF/dt + chi F >= 0 "
-            "(eq. (1.15), DESIGN.md section 1); a held load must not step down"
+            "(eq. (1.15)); a held load must not step down"
         )
 
 

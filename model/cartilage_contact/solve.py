@@ -5,8 +5,9 @@
         --dt 10 --grid 128 --csv out.csv
 
 ``--params``: ``default`` or a TOML/JSON file keyed by the FMI parameter names
-(``body1.h = 2e-3`` or a ``[body1]`` table; SI units; ``stop_when_invalid`` is
-accepted and ignored).  ``--load``: ``step:F0``, ``ramp:F1:T1`` (``F1 t/T1`` up to
+(``body1.h = 2e-3`` or a ``[body1]`` table; SI units; the FMU's mode switches
+``stop_when_invalid``, ``closed_form_only``, ``history_nodes`` are accepted and
+ignored).  ``--load``: ``step:F0``, ``ramp:F1:T1`` (``F1 t/T1`` up to
 ``T1``, then held) or ``csv:FILE`` (columns ``time,F``; linear in between, the last
 value held).  ``--gap FILE`` replaces the paraboloid gap of the parameters by a
 height grid: ``.npz`` with arrays ``x1``, ``x2``, ``phi`` [m], or a CSV with columns
@@ -14,6 +15,10 @@ height grid: ``.npz`` with arrays ``x1``, ``x2``, ``phi`` [m], or a CSV with col
 centred on the origin inside it.  Output columns:
 ``time,F,delta0,a,b,theta,p_max,contact_area,load_error`` (SI units; ``a``, ``b``,
 ``theta`` of the ellipse fitted to the contact region).
+
+A progress bar over the time nodes appears on stderr once a run has taken more
+than a second (``--no-progress``: none); a run whose contact reaches the border of
+the grid starts again on a larger one, and so does the bar.
 
 Bad input: a message naming the problem on stderr, exit status 2.  The physics
 lives in :func:`simulate`; everything else here is argument and file handling.
@@ -43,11 +48,15 @@ from .numerical_solver import (
 )
 from .parameters import ContactParameters, ParameterError
 
-__all__ = ["simulate", "main", "InputError", "CSV_COLUMNS"]
+__all__ = ["simulate", "main", "InputError", "CSV_COLUMNS", "NodeProgress"]
 
 CSV_COLUMNS = ("time", "F", "delta0", "a", "b", "theta", "p_max", "contact_area", "load_error")
+#: Keys of a parameter file that set the FMU's modes, not the model: accepted, unused here.
+FMU_ONLY_KEYS = ("stop_when_invalid", "closed_form_only", "history_nodes")
 
 LoadFunction = Callable[[np.ndarray], np.ndarray]
+#: ``progress(done, total)``: ``done`` of the ``total`` time nodes solved so far.
+ProgressFunction = Callable[[int, int], None]
 
 
 class InputError(ValueError):
@@ -64,6 +73,7 @@ def simulate(
     dt: float,
     n: int,
     gap: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    progress: ProgressFunction | None = None,
 ) -> tuple[list[StepResult], SolverGrid]:
     """Run the solver on time nodes ``0, dt, 2 dt, ..., stop`` [s] (the last step shortened).
 
@@ -79,6 +89,9 @@ def simulate(
         Grid intervals along the longer side (square cells).
     gap : (x1, x2, phi), optional
         Height grid of the gap [m].
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each time node (``done`` back to 1
+        when the run starts again on an enlarged grid).
 
     Returns
     -------
@@ -94,6 +107,15 @@ def simulate(
     loads = np.asarray(load(times), dtype=float)
     if not np.all(np.isfinite(loads)):
         raise InputError("the load history has non-finite values")
+
+    def run(solver: ThinLayerSolver) -> list[StepResult]:
+        results = []
+        for t, F in zip(times, loads, strict=True):
+            results.append(solver.step(float(t), float(F)))
+            if progress is not None:
+                progress(len(results), len(times))
+        return results
+
     if gap is not None:
         x1, x2, phi = gap
         L1 = min(-x1[0], x1[-1])
@@ -103,7 +125,7 @@ def simulate(
         n1, n2 = (n, max(4, 2 * round(0.5 * n * L2 / L1))) if L1 >= L2 else (max(4, 2 * round(0.5 * n * L1 / L2)), n)
         grid = SolverGrid(n1, n2, L1, L2)
         solver = ThinLayerSolver(gap_from_height_grid(x1, x2, phi), grid, const.m, const.chi)
-        return [solver.step(float(t), float(F)) for t, F in zip(times, loads, strict=True)], grid
+        return run(solver), grid
     pos = np.maximum(loads, 0.0)
     F_int = np.concatenate([[0.0], np.cumsum(0.5 * (pos[1:] + pos[:-1]) * np.diff(times))])
     KF_max = float(np.max(pos + const.chi * F_int))
@@ -114,12 +136,48 @@ def simulate(
         grid = grid_for_parameters(const, KF_max, n, margin=margin)
         solver = ThinLayerSolver(paraboloid_gap(params), grid, const.m, const.chi)
         try:
-            return [solver.step(float(t), float(F)) for t, F in zip(times, loads, strict=True)], grid
+            return run(solver), grid
         except SolverError as exc:
             if "grid border" not in str(exc):
                 raise
             margin *= 1.5
     raise SolverError(f"contact region still reaches the grid border with margin {margin / 1.5:g}")
+
+
+class NodeProgress:
+    """A progress bar over the solver's time nodes on stderr (tqdm, imported here and
+    only when a bar is wanted), shown once the run has taken more than ``delay``
+    seconds.  Pass it as :func:`simulate`'s ``progress``; :meth:`close` it after.
+    :meth:`create` gives None when tqdm is not installed."""
+
+    def __init__(self, desc: str = "solve", delay: float = 1.0):
+        from tqdm import tqdm  # noqa: PLC0415 (optional at import time of the model package)
+
+        self._tqdm = tqdm
+        self.desc = desc
+        self.delay = delay
+        self.bar = None
+
+    @classmethod
+    def create(cls, desc: str = "solve", delay: float = 1.0) -> NodeProgress | None:
+        try:
+            return cls(desc, delay)
+        except ImportError:
+            return None
+
+    def __call__(self, done: int, total: int) -> None:
+        bar = self.bar
+        if bar is None:
+            bar = self.bar = self._tqdm(
+                total=total, desc=self.desc, unit="steps", delay=self.delay, leave=False, file=sys.stderr
+            )
+        elif bar.total != total or done < bar.n:
+            bar.reset(total=total)  # a new run (enlarged grid): the bar starts again
+        bar.update(done - bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 # ----------------------------------------------------------------------------- input
@@ -151,7 +209,8 @@ def read_parameters(spec: str) -> ContactParameters:
     if not isinstance(data, dict):
         raise InputError(f"--params {spec}: must hold a table keyed by parameter names")
     values = _flatten(data)
-    values.pop("stop_when_invalid", None)
+    for key in FMU_ONLY_KEYS:
+        values.pop(key, None)
     for key, value in values.items():
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             raise InputError(f"--params {spec}: {key} = {value!r} is not a number")
@@ -252,6 +311,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--grid", required=True, help="grid intervals along the longer side (>= 8)")
     ap.add_argument("--gap", help="height grid of the gap (.npz with x1, x2, phi, or CSV x1,x2,phi)")
     ap.add_argument("--csv", required=True, help="output CSV file ('-' = stdout)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar over the time steps")
     return ap
 
 
@@ -285,7 +345,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not 8 <= n <= 4096:
             raise InputError(f"--grid = {n} must be between 8 and 4096")
         gap = read_gap(args.gap) if args.gap else None
-        results, _ = simulate(params, load, stop, dt, n, gap)
+        bar = None if args.no_progress else NodeProgress.create()
+        try:
+            results, _ = simulate(params, load, stop, dt, n, gap, progress=bar)
+        finally:
+            if bar is not None:
+                bar.close()
     except (InputError, ParameterError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

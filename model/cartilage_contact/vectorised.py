@@ -266,21 +266,21 @@ def held_history(const: DerivedConstants, times: np.ndarray, loads: np.ndarray, 
     -------
     F_int, P_c, valid : ndarray
         ``int_0^T F`` [N s], centre pressure with ``F_T`` applied at T [Pa], and the
-        validity flag of DESIGN.md section 1.
+        validity flag (K F never below its largest value so far, eq. (1.15)).
     """
     chi = np.asarray(const.chi, dtype=float)
     shape = chi.shape
     F_int = np.zeros(shape)
     P = np.zeros(shape)
     KF_end = np.zeros(shape)
-    KF_applied = np.zeros(shape)
+    KF_max = np.zeros(shape)  # largest K F so far (K F grows within a held step)
     valid = np.ones(shape, dtype=bool)
     edges = [t for t in times if t < T]
     for i, t0 in enumerate(edges):
         t1 = edges[i + 1] if i + 1 < len(edges) else T
         load = max(float(loads[i]), 0.0)
         Y0 = load + chi * F_int
-        valid &= Y0 >= KF_applied * (1.0 - VALIDITY_RTOL)
+        valid &= Y0 >= KF_max * (1.0 - VALIDITY_RTOL)
         P = P + (_p0(Y0, const) - _p0(KF_end, const))
         h = t1 - t0
         if load > 0.0:
@@ -291,9 +291,9 @@ def held_history(const: DerivedConstants, times: np.ndarray, loads: np.ndarray, 
             P = np.exp(-chi * h) * P
         F_int = F_int + load * h
         KF_end = load + chi * F_int
-        KF_applied = Y0
+        KF_max = np.maximum(KF_max, KF_end)
     load = max(F_T, 0.0)
     Y = load + chi * F_int
-    valid &= Y >= KF_applied * (1.0 - VALIDITY_RTOL)
+    valid &= Y >= KF_max * (1.0 - VALIDITY_RTOL)
     P = P + (_p0(Y, const) - _p0(KF_end, const))
     return F_int, P, valid

@@ -6,6 +6,8 @@
  * of F; fmi2DoStep holds F on [t, t + h) unless a first-order input
  * derivative was set after F (fmi2SetRealInputDerivatives), in which case
  * F(t + tau) = F + dF/dt tau is integrated exactly and F becomes F + dF/dt h.
+ * Unloading (K F below its largest value so far) follows the history field
+ * of cc_field.c unless closed_form_only = true (contact_history.py).
  *
  * Argument and call-order checks in the spirit of modelica/Reference-FMUs:
  * every function checks the instance pointer, the state machine, NULL arrays,
@@ -23,12 +25,14 @@
 #include <float.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 
+#include "cc_field.h"
 #include "cc_interface.h"
 #include "cc_model.h"
 
@@ -53,17 +57,21 @@ enum {
  * this FMU never enters stepInProgress or stepFailed) */
 #define MASK_STATUS (ST_STEP_COMPLETE | ST_TERMINATED)
 
-/* Everything an FMU state holds: the whole internal state. */
+/* Everything an FMU state holds: the whole internal state (with the field arrays I, P of
+ * cc_field when fs.nodes > 0). */
 typedef struct {
     int machine;                 /* ST_* */
     double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
     int stop_when_invalid;
+    int closed_form_only;
+    int history_nodes;
     double start_time;
     double F;    /* load set last [N] */
     double dFdt; /* its first time derivative [N/s]; 0 unless set after F */
     int initialized;
     cc_constants c;
     cc_history hist;
+    cc_field_state fs; /* the history field's scalars (fs.nodes = 0: not run) */
     int negative_warned, invalid_warned;
 } cc_data;
 
@@ -78,13 +86,31 @@ typedef struct {
     int prov_fresh, prov_ok; /* provisional constants in initialization mode */
     cc_constants prov;
     char prov_msg[512];
+    /* the history field's arrays: one block of cc_field_bytes(field.n) bytes (NULL: none) */
+    void *field_block;
+    cc_field field;
 } cc_instance;
 
-/* Serialized FMU state: magic, format version, payload size, FNV-1a 64-bit checksum of the
- * payload (two little-endian 32-bit words), payload (the cc_data bytes). */
+/* An FMU state object: the cc_data, then I[d.fs.nodes] and P[d.fs.nodes]. */
+typedef struct {
+    cc_data d;
+    double arrays[];
+} cc_state;
+
+static size_t state_object_bytes(int nodes) { return offsetof(cc_state, arrays) + 2 * (size_t)nodes * sizeof(double); }
+
+/* Serialized FMU state, format version 3 (little-endian):
+ *   bytes  0..7   magic "CCNATIVE"
+ *          8..11  format version (3)
+ *         12..15  payload size (the bytes after this 24-byte header)
+ *         16..23  FNV-1a 64-bit checksum of the payload (two 32-bit words)
+ *   payload: sizeof(cc_data) (32 bits), N = fs.nodes (32 bits), the cc_data bytes, I[N], P[N]
+ * i.e. 32 + sizeof(cc_data) + 16 N bytes.  Version 2 (before the history field) had the cc_data
+ * bytes alone as payload. */
 static const char cc_state_magic[8] = {'C', 'C', 'N', 'A', 'T', 'I', 'V', 'E'};
-#define CC_STATE_VERSION 2u
+#define CC_STATE_VERSION 3u
 #define CC_STATE_HEADER 24u
+#define CC_STATE_PREFIX 8u /* sizeof(cc_data) and N at the start of the payload */
 
 /* ------------------------------------------------------------------------ */
 /* Logging                                                                    */
@@ -170,6 +196,27 @@ static void cc_free(cc_instance *inst, void *p) {
     else free(p);
 }
 
+/* The field arrays for n nodes (n = 0: none): allocated with the host's allocator, the old block
+ * freed only once the new one exists.  Returns 0, or 1 when out of memory (nothing changed). */
+static int field_memory(cc_instance *inst, int n) {
+    void *block;
+    if (n == (inst->field_block ? inst->field.n : 0)) return 0;
+    block = NULL;
+    if (n > 0) {
+        block = cc_alloc(inst, cc_field_bytes(n));
+        if (!block) return 1;
+        memset(block, 0, cc_field_bytes(n));
+    }
+    cc_free(inst, inst->field_block);
+    inst->field_block = block;
+    memset(&inst->field, 0, sizeof inst->field);
+    if (block) cc_field_attach(&inst->field, block, n);
+    return 0;
+}
+
+/* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0) */
+static int runs_field(const cc_data *d) { return !d->closed_form_only && d->c.chi > 0.0; }
+
 static void set_start_values(cc_data *d) {
     memset(d, 0, sizeof *d);
     d->machine = ST_INSTANTIATED;
@@ -185,6 +232,8 @@ static void set_start_values(cc_data *d) {
     d->par[CC_BODY2_K] = CC_START_BODY2_K;
     d->par[CC_PSI] = CC_START_PSI;
     d->stop_when_invalid = CC_START_STOP_WHEN_INVALID;
+    d->closed_form_only = CC_START_CLOSED_FORM_ONLY;
+    d->history_nodes = CC_START_HISTORY_NODES;
     d->F = CC_START_F;
     d->dFdt = 0.0;
     d->hist.valid = 1;
@@ -230,17 +279,43 @@ static const cc_constants *constants(cc_instance *inst, const char *fname, fmi2S
 
 static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
 
-static const cc_outputs *outputs(cc_instance *inst, const cc_constants *c) {
+/* What went wrong in a field solve (the text of history_field.py's FieldError where it has one) */
+static void field_problem(const cc_field *f, int rc, char *buf, size_t size) {
+    char r[40];
+    repr(f->fail_load, r);
+    if (rc == CC_FIELD_NOT_CONVERGED)
+        snprintf(buf, size, "history field: active set not converged in %d iterations (F = %s N)", f->fail_limit, r);
+    else if (rc == CC_FIELD_SINGULAR)
+        snprintf(buf, size, "history field: singular tridiagonal system (F = %s N)", r);
+    else
+        snprintf(buf, size, "history field: the grid spacing leaves the floating-point range (F = %s N)", r);
+}
+
+/* The outputs for the current F, cached (direct feedthrough: the field's elastic response to a
+ * new F is solved here and kept for the following fmi2DoStep).  NULL after logging an error and
+ * entering the error state (a field that cannot be solved: never NaN outputs). */
+static const cc_outputs *outputs(cc_instance *inst, const cc_constants *c, const char *fname) {
     if (!inst->out_fresh) {
-        cc_history h0;
-        const cc_history *h = &inst->d.hist;
         if (!inst->d.initialized) { /* before initialization: the unloaded history */
+            cc_history h0;
             memset(&h0, 0, sizeof h0);
             h0.valid = 1;
-            h = &h0;
+            cc_outputs_now(c, &h0, inst->d.F, &inst->out); /* provisional values are not cached */
+        } else {
+            const int rc = cc_contact_outputs(&inst->field, c, &inst->d.hist, &inst->d.fs, inst->field.I,
+                                              inst->field.P, inst->d.closed_form_only, inst->d.F, &inst->out);
+            if (rc) {
+                char msg[400], rF[40], rt[40];
+                field_problem(&inst->field, rc, msg, sizeof msg);
+                repr(inst->d.F, rF);
+                repr(inst->d.hist.time, rt);
+                cc_log(inst, fmi2Error, "%s: at t = %s s with F = %s N: %s: the outputs cannot be evaluated", fname,
+                       rt, rF, msg);
+                inst->d.machine = ST_ERROR;
+                return NULL;
+            }
+            inst->out_fresh = 1;
         }
-        cc_outputs_now(c, h, inst->d.F, &inst->out);
-        inst->out_fresh = inst->d.initialized; /* provisional values are not cached */
     }
     return &inst->out;
 }
@@ -321,6 +396,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
     if (!inst) return;
+    field_memory(inst, 0);
     cc_free(inst, inst->name);
     inst->name = NULL;
     cc_free(inst, inst);
@@ -361,9 +437,15 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CHECK_STATE(inst, ST_INIT, "fmi2ExitInitializationMode");
     d = &inst->d;
     if (cc_derive(d->par, &d->c, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
+    /* checked whatever the mode, like the other parameters */
+    if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
+    if (field_memory(inst, runs_field(d) ? d->history_nodes : 0))
+        FAIL(inst, "initialization refused: out of memory for the history field (%lu bytes, history_nodes = %d)",
+             (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
     memset(&d->hist, 0, sizeof d->hist);
     d->hist.time = d->start_time;
     d->hist.valid = 1;
+    cc_field_empty(&inst->field, &d->fs, runs_field(d) ? d->history_nodes : 0);
     d->initialized = 1;
     d->negative_warned = d->invalid_warned = 0;
     d->machine = ST_STEP_COMPLETE;
@@ -391,6 +473,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 fmi2Status fmi2Reset(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2Reset");
+    field_memory(inst, 0); /* freeing cannot fail */
     set_start_values(&inst->d);
     inst->prov_fresh = 0;
     mark_dirty(inst);
@@ -436,7 +519,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case CC_VR_THETA: value[i] = k->theta; continue;
         default: break;
         }
-        if (!o) o = outputs(inst, k);
+        if (!o && !(o = outputs(inst, k, "fmi2GetReal"))) return fmi2Error;
         switch (vr[i]) {
         case CC_VR_DELTA0: value[i] = o->delta0; break;
         case CC_VR_A: value[i] = o->a; break;
@@ -456,12 +539,16 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     cc_instance *inst = (cc_instance *)c;
+    size_t i;
     CHECK_STATE(inst, MASK_GET, "fmi2GetInteger");
     CHECK_ARRAY(inst, nvr, vr, "fmi2GetInteger", "vr[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2GetInteger", "value[]");
-    if (nvr > 0)
-        FAIL(inst, "fmi2GetInteger: value reference %u is not an Integer variable (" CC_MODEL_IDENTIFIER
-                   " has none)", (unsigned)vr[0]);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != CC_VR_HISTORY_NODES)
+            FAIL(inst, "fmi2GetInteger: value reference %u is not an Integer variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        value[i] = inst->d.history_nodes;
+    }
     return fmi2OK;
 }
 
@@ -475,10 +562,14 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (i = 0; i < nvr; i++) {
         if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
             value[i] = inst->d.stop_when_invalid ? fmi2True : fmi2False;
-        } else if (vr[i] == CC_VR_VALID) {
+        } else if (vr[i] == CC_VR_CLOSED_FORM_ONLY) {
+            value[i] = inst->d.closed_form_only ? fmi2True : fmi2False;
+        } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
             const cc_constants *k = constants(inst, "fmi2GetBoolean", &status);
+            const cc_outputs *o;
             if (!k) return status;
-            value[i] = outputs(inst, k)->valid ? fmi2True : fmi2False;
+            if (!(o = outputs(inst, k, "fmi2GetBoolean"))) return fmi2Error;
+            value[i] = (vr[i] == CC_VR_VALID ? o->valid : o->unloading) ? fmi2True : fmi2False;
         } else {
             FAIL(inst, "fmi2GetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
                  (unsigned)vr[i]);
@@ -535,12 +626,20 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     cc_instance *inst = (cc_instance *)c;
+    size_t i;
     CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetInteger");
     CHECK_ARRAY(inst, nvr, vr, "fmi2SetInteger", "vr[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2SetInteger", "value[]");
-    if (nvr > 0)
-        FAIL(inst, "fmi2SetInteger: value reference %u is not an Integer variable (" CC_MODEL_IDENTIFIER
-                   " has none)", (unsigned)vr[0]);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != CC_VR_HISTORY_NODES)
+            FAIL(inst, "fmi2SetInteger: value reference %u is not an Integer variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        if (!(inst->d.machine & MASK_SET_PARAMETER))
+            FAIL(inst, "fmi2SetInteger: history_nodes is a fixed parameter: it cannot be set in the %s state",
+                 state_name(inst->d.machine));
+        inst->d.history_nodes = value[i]; /* checked at fmi2ExitInitializationMode */
+        mark_dirty(inst);
+    }
     return fmi2OK;
 }
 
@@ -551,13 +650,16 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     CHECK_ARRAY(inst, nvr, vr, "fmi2SetBoolean", "vr[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2SetBoolean", "value[]");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
+        if (vr[i] == CC_VR_STOP_WHEN_INVALID || vr[i] == CC_VR_CLOSED_FORM_ONLY) {
             if (!(inst->d.machine & MASK_SET_PARAMETER))
-                FAIL(inst, "fmi2SetBoolean: stop_when_invalid is a fixed parameter: it cannot be set in the %s state",
-                     state_name(inst->d.machine));
-            inst->d.stop_when_invalid = value[i] != fmi2False;
-        } else if (vr[i] == CC_VR_VALID) {
-            FAIL(inst, "fmi2SetBoolean: valid (value reference %u) is an output: it cannot be set", (unsigned)vr[i]);
+                FAIL(inst, "fmi2SetBoolean: %s is a fixed parameter: it cannot be set in the %s state",
+                     variable_name(vr[i]), state_name(inst->d.machine));
+            if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.stop_when_invalid = value[i] != fmi2False;
+            else inst->d.closed_form_only = value[i] != fmi2False;
+            mark_dirty(inst);
+        } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
+            FAIL(inst, "fmi2SetBoolean: %s (value reference %u) is an output: it cannot be set", variable_name(vr[i]),
+                 (unsigned)vr[i]);
         } else {
             FAIL(inst, "fmi2SetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
                  (unsigned)vr[i]);
@@ -583,24 +685,45 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     cc_instance *inst = (cc_instance *)c;
-    cc_data *copy;
+    cc_state *copy;
+    int n;
     CHECK_STATE(inst, ST_ANY, "fmi2GetFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2GetFMUstate: argument FMUstate is NULL");
-    copy = (cc_data *)*FMUstate;
+    n = inst->d.fs.nodes;
+    copy = (cc_state *)*FMUstate;
+    if (copy && copy->d.fs.nodes != n) { /* a state object of another size: replaced */
+        cc_free(inst, copy);
+        *FMUstate = copy = NULL;
+    }
     if (!copy) {
-        copy = (cc_data *)cc_alloc(inst, sizeof *copy);
+        copy = (cc_state *)cc_alloc(inst, state_object_bytes(n));
         if (!copy) FAIL(inst, "fmi2GetFMUstate: out of memory");
     }
-    *copy = inst->d;
+    copy->d = inst->d;
+    if (n > 0) {
+        memcpy(copy->arrays, inst->field.I, (size_t)n * sizeof(double));
+        memcpy(copy->arrays + n, inst->field.P, (size_t)n * sizeof(double));
+    }
     *FMUstate = copy;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     cc_instance *inst = (cc_instance *)c;
+    const cc_state *st = (const cc_state *)FMUstate;
+    int n;
     CHECK_STATE(inst, ST_ANY, "fmi2SetFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SetFMUstate: argument FMUstate is NULL");
-    inst->d = *(const cc_data *)FMUstate;
+    n = st->d.fs.nodes;
+    if (n > 0 && field_memory(inst, n))
+        FAIL(inst, "fmi2SetFMUstate: out of memory for the history field (%lu bytes): state not restored",
+             (unsigned long)cc_field_bytes(n));
+    inst->d = st->d;
+    if (n > 0) {
+        memcpy(inst->field.I, st->arrays, (size_t)n * sizeof(double));
+        memcpy(inst->field.P, st->arrays + n, (size_t)n * sizeof(double));
+        cc_field_forget(&inst->field);
+    }
     inst->prov_fresh = 0;
     mark_dirty(inst);
     return fmi2OK;
@@ -615,12 +738,17 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     return fmi2OK;
 }
 
+/* bytes of the serialized form of a state with n field nodes */
+static size_t serialized_bytes(int n) {
+    return CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data) + 2 * (size_t)n * sizeof(double);
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2SerializedFMUstateSize");
     if (!FMUstate) FAIL(inst, "fmi2SerializedFMUstateSize: argument FMUstate is NULL");
     if (!size) FAIL(inst, "fmi2SerializedFMUstateSize: argument size is NULL");
-    *size = CC_STATE_HEADER + sizeof(cc_data);
+    *size = serialized_bytes(((const cc_state *)FMUstate)->d.fs.nodes);
     return fmi2OK;
 }
 
@@ -650,21 +778,31 @@ static void fnv1a64(const fmi2Byte *p, size_t n, unsigned long *lo, unsigned lon
 
 static int is_flag(int v) { return v == 0 || v == 1; }
 
-/* What is wrong with a deserialized state, or NULL: a blob whose checksum matches but whose
- * content this binary could not have written (machine state, flags, non-finite numbers,
- * constants that are not those of its parameters) is refused all the same. */
-static const char *state_problem(const cc_data *d) {
+static int finite_nonnegative(const double *v, int n) {
+    int j;
+    for (j = 0; j < n; j++)
+        if (!(v[j] >= 0.0 && v[j] <= DBL_MAX)) return 0;
+    return 1;
+}
+
+/* What is wrong with a deserialized state (cc_data d and its field arrays I, P), or NULL: a blob
+ * whose checksum matches but whose content this binary could not have written (machine state,
+ * flags, non-finite numbers, constants that are not those of its parameters, a field that does
+ * not belong to its settings) is refused all the same. */
+static const char *state_problem(const cc_data *d, const double *I, const double *P) {
     const cc_history *hs = &d->hist;
+    const cc_field_state *fs = &d->fs;
     const int running = d->machine == ST_STEP_COMPLETE || d->machine == ST_TERMINATED;
     if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
         return "machine state";
     if (!(is_flag(d->stop_when_invalid) && is_flag(d->initialized) && is_flag(d->negative_warned) &&
-          is_flag(d->invalid_warned) && is_flag(hs->valid)))
+          is_flag(d->invalid_warned) && is_flag(hs->valid) && is_flag(d->closed_form_only) &&
+          is_flag(fs->has_unloaded)))
         return "flags";
     if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
     if (!(isfinite(d->F) && isfinite(d->dFdt) && isfinite(d->start_time))) return "load or start time";
     if (!(isfinite(hs->time) && isfinite(hs->p_centre) && hs->F_int >= 0.0 && hs->F_int <= DBL_MAX &&
-          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_applied >= 0.0 && hs->KF_applied <= DBL_MAX &&
+          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_max >= 0.0 && hs->KF_max <= DBL_MAX &&
           hs->p0_end >= 0.0 && hs->p0_end <= DBL_MAX))
         return "load history";
     if (d->initialized) {
@@ -672,25 +810,42 @@ static const char *state_problem(const cc_data *d) {
         char msg[512];
         if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
         if (hs->p0_end != cc_p0(&c, hs->KF_end)) return "load history";
+        if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) return "history_nodes";
     }
+    if (fs->nodes != (d->initialized && runs_field(d) ? d->history_nodes : 0)) return "history field size";
+    if (!(fs->dr >= 0.0 && fs->dr <= DBL_MAX && (fs->load >= 0.0 || fs->load == -1.0) &&
+          fs->load <= DBL_MAX && isfinite(fs->delta0)))
+        return "history field";
+    if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
+        return "history field";
     return NULL;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     cc_instance *inst = (cc_instance *)c;
+    const cc_state *st = (const cc_state *)FMUstate;
+    size_t expected;
+    int n;
     CHECK_STATE(inst, ST_ANY, "fmi2SerializeFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SerializeFMUstate: argument FMUstate is NULL");
     if (!serializedState) FAIL(inst, "fmi2SerializeFMUstate: argument serializedState is NULL");
-    if (size != CC_STATE_HEADER + sizeof(cc_data))
+    n = st->d.fs.nodes;
+    expected = serialized_bytes(n);
+    if (size != expected)
         FAIL(inst, "fmi2SerializeFMUstate: size = %lu, expected %lu (fmi2SerializedFMUstateSize)",
-             (unsigned long)size, (unsigned long)(CC_STATE_HEADER + sizeof(cc_data)));
+             (unsigned long)size, (unsigned long)expected);
     memcpy(serializedState, cc_state_magic, 8);
     put_u32(serializedState + 8, CC_STATE_VERSION);
-    put_u32(serializedState + 12, (unsigned long)sizeof(cc_data));
-    memcpy(serializedState + CC_STATE_HEADER, FMUstate, sizeof(cc_data));
+    put_u32(serializedState + 12, (unsigned long)(size - CC_STATE_HEADER));
+    put_u32(serializedState + CC_STATE_HEADER, (unsigned long)sizeof(cc_data));
+    put_u32(serializedState + CC_STATE_HEADER + 4, (unsigned long)n);
+    memcpy(serializedState + CC_STATE_HEADER + CC_STATE_PREFIX, &st->d, sizeof(cc_data));
+    if (n > 0)
+        memcpy(serializedState + CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data), st->arrays,
+               2 * (size_t)n * sizeof(double));
     {
         unsigned long lo, hi;
-        fnv1a64(serializedState + CC_STATE_HEADER, sizeof(cc_data), &lo, &hi);
+        fnv1a64(serializedState + CC_STATE_HEADER, size - CC_STATE_HEADER, &lo, &hi);
         put_u32(serializedState + 16, lo);
         put_u32(serializedState + 20, hi);
     }
@@ -700,29 +855,51 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     cc_instance *inst = (cc_instance *)c;
-    cc_data tmp, *dest;
+    const fmi2Byte *blob = (const fmi2Byte *)serializedState;
+    cc_data tmp;
+    cc_state *dest;
     const char *problem;
-    unsigned long lo, hi;
+    const double *arrays;
+    unsigned long lo, hi, version, n;
     CHECK_STATE(inst, ST_ANY, "fmi2DeSerializeFMUstate");
     if (!serializedState) FAIL(inst, "fmi2DeSerializeFMUstate: argument serializedState is NULL");
     if (!FMUstate) FAIL(inst, "fmi2DeSerializeFMUstate: argument FMUstate is NULL");
-    if (size != CC_STATE_HEADER + sizeof(cc_data) || memcmp(serializedState, cc_state_magic, 8) != 0 ||
-        get_u32((const fmi2Byte *)serializedState + 8) != CC_STATE_VERSION ||
-        get_u32((const fmi2Byte *)serializedState + 12) != sizeof(cc_data))
+    if (size < CC_STATE_HEADER || memcmp(blob, cc_state_magic, 8) != 0)
         FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
                    "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
-    fnv1a64((const fmi2Byte *)serializedState + CC_STATE_HEADER, sizeof(cc_data), &lo, &hi);
-    if (get_u32((const fmi2Byte *)serializedState + 16) != lo || get_u32((const fmi2Byte *)serializedState + 20) != hi)
-        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
-    memcpy(&tmp, serializedState + CC_STATE_HEADER, sizeof tmp);
-    if ((problem = state_problem(&tmp)) != NULL)
-        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (%s): refused", problem);
-    dest = (cc_data *)*FMUstate;
-    if (!dest) {
-        dest = (cc_data *)cc_alloc(inst, sizeof *dest);
-        if (!dest) FAIL(inst, "fmi2DeSerializeFMUstate: out of memory");
+    version = get_u32(blob + 8);
+    if (version != CC_STATE_VERSION) {
+        if (version >= 1 && version < CC_STATE_VERSION)
+            FAIL(inst, "fmi2DeSerializeFMUstate: serialized FMU state version %lu is from an earlier "
+                       CC_MODEL_IDENTIFIER "; this FMU reads version %u: refused", version, CC_STATE_VERSION);
+        FAIL(inst, "fmi2DeSerializeFMUstate: serialized FMU state version %lu is not one this FMU reads (version %u): "
+                   "refused", version, CC_STATE_VERSION);
     }
-    *dest = tmp;
+    if (size < CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data) || get_u32(blob + 12) != size - CC_STATE_HEADER ||
+        get_u32(blob + CC_STATE_HEADER) != sizeof(cc_data) ||
+        (n = get_u32(blob + CC_STATE_HEADER + 4)) > CC_FIELD_MAX_NODES || size != serialized_bytes((int)n))
+        FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
+                   "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
+    fnv1a64(blob + CC_STATE_HEADER, size - CC_STATE_HEADER, &lo, &hi);
+    if (get_u32(blob + 16) != lo || get_u32(blob + 20) != hi)
+        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
+    memcpy(&tmp, blob + CC_STATE_HEADER + CC_STATE_PREFIX, sizeof tmp);
+    if (tmp.fs.nodes != (int)n) FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (history field size): refused");
+    if (tmp.history_nodes != inst->d.history_nodes)
+        FAIL(inst, "fmi2DeSerializeFMUstate: the FMU state has history_nodes = %d, this instance %d: refused (set "
+                   "history_nodes = %d before fmi2ExitInitializationMode to restore it)", tmp.history_nodes,
+             inst->d.history_nodes, tmp.history_nodes);
+    dest = (cc_state *)cc_alloc(inst, state_object_bytes((int)n));
+    if (!dest) FAIL(inst, "fmi2DeSerializeFMUstate: out of memory");
+    /* the arrays copied out of the blob, which need not be aligned for doubles */
+    if (n > 0) memcpy(dest->arrays, blob + CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data), 2 * n * sizeof(double));
+    arrays = dest->arrays;
+    if ((problem = state_problem(&tmp, arrays, arrays + n)) != NULL) {
+        cc_free(inst, dest);
+        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (%s): refused", problem);
+    }
+    dest->d = tmp;
+    if (*FMUstate) cc_free(inst, *FMUstate); /* a state object given to be reused: replaced */
     *FMUstate = dest;
     return fmi2OK;
 }
@@ -778,7 +955,17 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     if (!inst->d.initialized)
         FAIL(inst, "fmi2GetRealOutputDerivatives: not available before fmi2ExitInitializationMode (the instance "
                    "entered the error state before initialization)");
-    cc_output_derivatives(&inst->d.c, &inst->d.hist, inst->d.F, inst->d.dFdt, &dout);
+    {
+        const int rc = cc_contact_output_derivatives(&inst->field, &inst->d.c, &inst->d.hist, &inst->d.fs,
+                                                     inst->d.F, inst->d.dFdt, &dout);
+        if (rc) {
+            char msg[400], rF[40], rt[40];
+            field_problem(&inst->field, rc, msg, sizeof msg);
+            repr(inst->d.F, rF);
+            repr(inst->d.hist.time, rt);
+            FAIL(inst, "fmi2GetRealOutputDerivatives: at t = %s s with F = %s N: %s", rt, rF, msg);
+        }
+    }
     for (i = 0; i < nvr; i++) {
         if (order[i] != 1)
             FAIL(inst, "fmi2GetRealOutputDerivatives: order = %d for %s: only first-order derivatives are provided",
@@ -806,10 +993,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     cc_instance *inst = (cc_instance *)c;
     cc_data *d;
     cc_history next;
+    cc_field_state fs_next;
     fmi2Status status = fmi2OK;
     const double t = currentCommunicationPoint, h = communicationStepSize;
     char rt[40], rh[40], rF[40];
-    int n_tension, app_valid;
+    int n_tension, app_valid, shrinks_now, has_unloaded;
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2DoStep");
     d = &inst->d;
@@ -847,27 +1035,29 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     } else {
         d->negative_warned = 0;
     }
-    /* validity at the application of F (DESIGN.md section 1) */
+    /* validity at the application of F: closed_form_only only (otherwise unloading follows the
+     * history field and the outputs stay valid) */
     app_valid = cc_application_is_valid(&d->c, &d->hist, d->F);
-    if (d->hist.valid && !app_valid) {
+    if (d->closed_form_only && d->hist.valid && !app_valid) {
         char r1[40], r2[40];
         REPRS();
-        repr(d->hist.KF_applied, r1);
-        repr(cc_KF_now(&d->c, &d->hist, d->F), r2);
+        repr(cc_KF_now(&d->c, &d->hist, d->F), r1);
+        repr(d->hist.KF_max, r2);
         if (d->stop_when_invalid) {
-            FAIL(inst, "applying F = %s N at t = %s s decreases K F from %s N to %s N: the contact zone would "
-                       "shrink, outside the closed form's validity (dF/dt + chi F >= 0); stop_when_invalid = true: "
-                       "step refused", rF, rt, r1, r2);
+            FAIL(inst, "applying F = %s N at t = %s s puts K F = %s N below its largest value so far, %s N: the "
+                       "contact zone shrinks, outside the closed form's validity (closed_form_only = true); "
+                       "stop_when_invalid = true: step refused", rF, rt, r1, r2);
         }
         if (!d->invalid_warned) {
             d->invalid_warned = 1;
             cc_log(inst, fmi2Warning,
-                   "applying F = %s N at t = %s s decreases K F from %s N to %s N: the contact zone would shrink, "
-                   "outside the closed form's validity (dF/dt + chi F >= 0); valid = false from now on",
-                   rF, rt, r1, r2);
+                   "applying F = %s N at t = %s s puts K F = %s N below its largest value so far, %s N: the contact "
+                   "zone shrinks, outside the closed form's validity (closed_form_only = true); valid = false from "
+                   "now on", rF, rt, r1, r2);
             status = fmi2Warning;
         }
     }
+    shrinks_now = cc_shrinks(&d->c, &d->hist, d->F);
     next = d->hist;
     next.time = t;
     if (d->dFdt == 0.0) {
@@ -876,20 +1066,20 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     } else {
         const int was_valid = app_valid; /* the application of F kept the history valid */
         n_tension = cc_step_linear(&d->c, &next, d->F, d->dFdt, h);
-        if (was_valid && !next.valid) {
+        if (d->closed_form_only && was_valid && !next.valid) {
             char rd[40];
             REPRS();
             repr(d->dFdt, rd);
             if (d->stop_when_invalid)
-                FAIL(inst, "the load F = %s N + %s N/s (t - %s s) decreases K F within the step of %s s: the "
-                           "contact zone would shrink, outside the closed form's validity (dF/dt + chi F >= 0); "
-                           "stop_when_invalid = true: step refused", rF, rd, rt, rh);
+                FAIL(inst, "the load F = %s N + %s N/s (t - %s s) puts K F below its largest value within the step "
+                           "of %s s: the contact zone shrinks, outside the closed form's validity (closed_form_only "
+                           "= true); stop_when_invalid = true: step refused", rF, rd, rt, rh);
             if (!d->invalid_warned) {
                 d->invalid_warned = 1;
                 cc_log(inst, fmi2Warning,
-                       "the load F = %s N + %s N/s (t - %s s) decreases K F within the step of %s s: the contact "
-                       "zone would shrink, outside the closed form's validity (dF/dt + chi F >= 0); valid = false "
-                       "from now on", rF, rd, rt, rh);
+                       "the load F = %s N + %s N/s (t - %s s) puts K F below its largest value within the step of "
+                       "%s s: the contact zone shrinks, outside the closed form's validity (closed_form_only = "
+                       "true); valid = false from now on", rF, rd, rt, rh);
                 status = fmi2Warning;
             }
         }
@@ -911,9 +1101,32 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         FAIL(inst, "fmi2DoStep: load F = %s N over %s s leaves the floating-point range (K F = %s N): step refused",
              rF, rh, rk);
     }
+    /* ContactHistory._advance: the zone has shrunk at the application of F or within the step */
+    has_unloaded = d->fs.has_unloaded || shrinks_now || next.KF_end < next.KF_max * (1.0 - CC_VALIDITY_RTOL);
+    fs_next = d->fs;
+    if (d->fs.nodes > 0) {
+        const int rc = cc_field_advance(&inst->field, &d->c, &d->fs, d->F, d->dFdt, h, &fs_next);
+        int j, finite = rc == CC_FIELD_OK && isfinite(fs_next.delta0);
+        if (rc) {
+            char msg[400];
+            REPRS();
+            field_problem(&inst->field, rc, msg, sizeof msg);
+            FAIL(inst, "fmi2DoStep: at t = %s s with F = %s N: %s: step refused", rt, rF, msg);
+        }
+        for (j = 0; j < fs_next.nodes && finite; j++)
+            finite = isfinite(inst->field.I_next[j]) && isfinite(inst->field.P_next[j]);
+        if (!finite) {
+            REPRS();
+            FAIL(inst, "fmi2DoStep: load F = %s N held for %s s from t = %s s overflows the history field: step "
+                       "refused", rF, rh, rt);
+        }
+        cc_field_commit(&inst->field);
+    }
     if (d->dFdt != 0.0) d->F = d->F + d->dFdt * h; /* the extrapolated input at t + h */
     next.time = t + h;
+    fs_next.has_unloaded = has_unloaded;
     d->hist = next;
+    d->fs = fs_next;
     mark_dirty(inst);
     return status;
 #undef REPRS

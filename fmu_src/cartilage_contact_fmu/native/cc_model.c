@@ -256,8 +256,14 @@ double cc_KF_now(const cc_constants *c, const cc_history *st, double F) {
     return (F > 0.0 ? F : 0.0) + c->chi * st->F_int;
 }
 
+int cc_shrinks(const cc_constants *c, const cc_history *st, double F) {
+    return cc_KF_now(c, st, F) < st->KF_max * (1.0 - CC_VALIDITY_RTOL);
+}
+
+/* K F must not fall below its largest value so far, whatever the communication steps were
+ * (eq. 1.15: the zone never shrinks) */
 int cc_application_is_valid(const cc_constants *c, const cc_history *st, double F) {
-    return st->valid && cc_KF_now(c, st, F) >= st->KF_applied * (1.0 - CC_VALIDITY_RTOL);
+    return st->valid && !cc_shrinks(c, st, F);
 }
 
 #define application_is_valid cc_application_is_valid
@@ -274,7 +280,8 @@ static double centre_pressure_at(const cc_history *st, double p0_KF) {
 
 void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_outputs *out) {
     const double KF = cc_KF_now(c, st, F);
-    out->valid = application_is_valid(c, st, F);
+    out->valid = st->valid && KF >= st->KF_max * (1.0 - CC_VALIDITY_RTOL);
+    out->unloading = KF < st->KF_max * (1.0 - CC_VALIDITY_RTOL);
     out->KF = KF;
     if (F <= 0.0) {
         out->a = out->b = out->delta0 = out->p_max = out->contact_area = 0.0;
@@ -282,12 +289,11 @@ void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_ou
     }
     {
         const double a = cbrt(sqrt(KF / c->C));
-        const double a2 = a * a;
         const double b = c->s * a;
         const double pc = centre_pressure_at(st, p0_now(c, st, KF));
         out->a = a;
         out->b = b;
-        out->delta0 = c->delta_coef * a2;
+        out->delta0 = c->delta_coef * a * a; /* as load_history.py: (delta_coef a) a */
         out->p_max = pc > 0.0 ? pc : 0.0;
         out->contact_area = M_PI * a * b;
     }
@@ -357,7 +363,9 @@ void cc_step_held(const cc_constants *c, cc_history *st, double F, double h) {
     st->KF_end = load + c->chi * F_int;
     st->p0_end = st->KF_end == Y0 ? p0_Y0 : cc_p0(c, st->KF_end);
     st->p_centre = p_end;
-    st->KF_applied = Y0;
+    /* max(KF_max, Y0, KF_end) */
+    if (Y0 > st->KF_max) st->KF_max = Y0;
+    if (st->KF_end > st->KF_max) st->KF_max = st->KF_end;
     st->valid = valid;
 }
 
@@ -570,7 +578,7 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
     const double chi = c->chi;
     double p, I, t_cross, cuts[3];
     int n_cuts, j, valid, drop_ok = 1, n_tension = 0;
-    double F_end, load_end;
+    double F_end, load_end, KF_top;
     if (dFdt == 0.0) {
         cc_step_held(c, st, F0, h);
         return F0 < 0.0 ? 1 : 0;
@@ -578,6 +586,9 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
     valid = application_is_valid(c, st, F0);
     p = centre_pressure_at(st, p0_now(c, st, cc_KF_now(c, st, F0)));
     I = st->F_int;
+    /* the largest K F so far, within this step too (a maximum where dF/dt + chi F changes sign) */
+    KF_top = (F0 > 0.0 ? F0 : 0.0) + chi * I;
+    if (st->KF_max > KF_top) KF_top = st->KF_max;
     t_cross = -F0 / dFdt;
     cuts[0] = 0.0;
     if (t_cross > 0.0 && t_cross < h) {
@@ -609,6 +620,7 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
                     peak = Y0 + tv * (c1 + c2 * tv);
                 }
                 if (peak - KF_b > CC_VALIDITY_RTOL * peak) drop_ok = 0;
+                if (peak > KF_top) KF_top = peak;
             }
             I = I_new;
         } else {
@@ -623,7 +635,7 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
     st->KF_end = load_end + chi * I;
     st->p0_end = cc_p0(c, st->KF_end);
     st->p_centre = p;
-    st->KF_applied = st->KF_end;
+    st->KF_max = st->KF_end > KF_top ? st->KF_end : KF_top;
     st->valid = valid && drop_ok;
     return n_tension;
 }

@@ -44,8 +44,8 @@ typedef struct {
     double F_int;       /* int_0^t max(F, 0) dtau [N s] */
     double KF_end;      /* K F at `time` with the last load still held [N] */
     double p_centre;    /* P_c = p0 - chi J at `time`, last load held [Pa] */
-    double KF_applied;  /* K F when the last load was applied [N] */
-    int valid;          /* 0 once K F decreased at an application */
+    double KF_max;      /* largest K F so far, at any instant [N] (the zone's largest extent) */
+    int valid;          /* 0 once K F fell below KF_max (the zone shrank) */
     double p0_end;      /* p0(KF_end) [Pa], kept with KF_end (saves a cube root per call) */
 } cc_history;
 
@@ -53,6 +53,7 @@ typedef struct {
 typedef struct {
     double a, b, delta0, p_max, contact_area, KF;
     int valid;
+    int unloading; /* K F below KF_max: the zone lies inside its largest extent */
 } cc_outputs;
 
 /* Relative tolerance of the validity monitor (VALIDITY_RTOL). */
@@ -74,8 +75,11 @@ double cc_KF_now(const cc_constants *c, const cc_history *st, double F);
 /* p0 = p0_coef (K F / C)^(2/3) [Pa], eqs. 2.7Phb, 3.11. */
 double cc_p0(const cc_constants *c, double KF);
 
-/* Would applying F now keep the history valid? (application_is_valid) */
+/* Would applying F now keep the history valid? (application_is_valid: K F not below KF_max) */
 int cc_application_is_valid(const cc_constants *c, const cc_history *st, double F);
+
+/* Does applying F now put K F below KF_max by more than CC_VALIDITY_RTOL? (LoadHistory.shrinks) */
+int cc_shrinks(const cc_constants *c, const cc_history *st, double F);
 
 /* Outputs with load F [N] applied now (direct feedthrough). */
 void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_outputs *out);

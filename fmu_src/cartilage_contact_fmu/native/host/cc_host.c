@@ -9,6 +9,12 @@
  *   cc_host LIB GUID bad                   NaN load, invalid parameter, step <= 0, without
  *                                          debug logging: print statuses and log messages
  *   cc_host LIB GUID bench N               time N x (set F, doStep, get outputs); print ns/step
+ *   cc_host LIB GUID record FILE H NODES CFO [VR=VALUE ...]
+ *                                          the loads of FILE (one a line) held over steps H with
+ *                                          history_nodes = NODES, closed_form_only = CFO (0/1) and
+ *                                          the Real parameters VR (value references) set:
+ *                                          time (set F, get outputs and flags, doStep); print
+ *                                          "ns/step steps_unloading a_end p_max_end"
  *
  * Build: cc -std=c99 -I<fmpy>/c-code cc_host.c -o cc_host -ldl
  */
@@ -25,7 +31,7 @@
 
 /* value references (cartilage_contact_fmu.interface.VARIABLES) */
 enum { VR_F = 0, VR_DELTA0 = 1, VR_A = 2, VR_B = 3, VR_P_MAX = 4, VR_AREA = 5, VR_VALID = 6, VR_F_INT = 7,
-       VR_BODY1_H = 12 };
+       VR_BODY1_H = 12, VR_CLOSED_FORM_ONLY = 26, VR_UNLOADING = 27, VR_HISTORY_NODES = 28 };
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
@@ -73,6 +79,8 @@ int main(int argc, char **argv) {
         LOAD(SetReal, set_real);
         LOAD(GetReal, get_real);
         LOAD(GetBoolean, get_boolean);
+        LOAD(SetBoolean, set_boolean);
+        LOAD(SetInteger, set_integer);
         LOAD(DoStep, do_step);
         LOAD(Terminate, terminate);
         LOAD(FreeInstance, free_instance);
@@ -147,6 +155,49 @@ int main(int argc, char **argv) {
             clock_gettime(CLOCK_MONOTONIC, &t1);
             elapsed = (double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec);
             printf("%.3f ns/step over %ld steps (checksum %.6g)\n", elapsed / (double)n, n, sink);
+        } else if (strcmp(mode, "record") == 0 && argc >= 8) {
+            const fmi2ValueReference out_vr[] = {VR_DELTA0, VR_A, VR_B, VR_P_MAX, VR_AREA};
+            const fmi2ValueReference flag_vr[] = {VR_VALID, VR_UNLOADING};
+            const fmi2ValueReference vr_F = VR_F, vr_cfo = VR_CLOSED_FORM_ONLY, vr_nodes = VR_HISTORY_NODES;
+            const double h = atof(argv[5]);
+            const fmi2Integer nodes = atoi(argv[6]);
+            const fmi2Boolean cfo = atoi(argv[7]) != 0;
+            FILE *in = fopen(argv[4], "r");
+            double *loads = NULL, F, v[5] = {0}, t = 0.0, elapsed;
+            long n = 0, cap = 0, i, unloading = 0;
+            fmi2Boolean flags[2];
+            struct timespec t0, t1;
+            if (!in) return 10;
+            while (fscanf(in, "%lf", &F) == 1) {
+                if (n == cap) {
+                    cap = cap ? 2 * cap : 4096;
+                    loads = realloc(loads, (size_t)cap * sizeof *loads);
+                    if (!loads) return 11;
+                }
+                loads[n++] = F;
+            }
+            fclose(in);
+            if (set_boolean(c, &vr_cfo, 1, &cfo) != fmi2OK || set_integer(c, &vr_nodes, 1, &nodes) != fmi2OK) return 12;
+            for (i = 8; i < argc; i++) {
+                const fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
+                const char *eq = strchr(argv[i], '=');
+                const double value = eq ? strtod(eq + 1, NULL) : NAN;
+                if (!eq || set_real(c, &vr, 1, &value) != fmi2OK) return 13;
+            }
+            if (exit_init(c) != fmi2OK) return 6;
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            for (i = 0; i < n; i++) {
+                set_real(c, &vr_F, 1, &loads[i]);
+                get_real(c, out_vr, 5, v);
+                get_boolean(c, flag_vr, 2, flags);
+                unloading += flags[1] != 0;
+                if (do_step(c, t, h, fmi2True) > fmi2Warning) return 8; /* closed_form_only: one warning */
+                t += h;
+            }
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            elapsed = (double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec);
+            printf("%.3f %ld %.17g %.17g\n", elapsed / (double)n, unloading, v[1], v[3]);
+            free(loads);
         } else {
             fprintf(stderr, "unknown mode or missing arguments\n");
             return 2;

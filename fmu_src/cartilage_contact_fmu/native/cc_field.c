@@ -1,0 +1,615 @@
+/*
+ * CartilageContact native model: the history field and its combination with
+ * the closed form (see cc_field.h).  A port of
+ * model/cartilage_contact/{history_field,contact_history}.py; the comments
+ * name the Python functions, whose docstrings give the derivation.
+ *
+ * Arithmetic follows the Python expressions operation by operation (same
+ * association, libm sqrt/cbrt/pow as Python's math module), so that both
+ * agree to rounding.  Two places differ in rounding only: the sums
+ * omega . W (numpy/BLAS dot, whose summation order depends on the BLAS
+ * kernel; here a plain loop: with a plain loop in the Python too, both agree
+ * bit for bit) and the cycle detection of the active-set
+ * iteration, which compares 128-bit fingerprints of the sets instead of the
+ * sets themselves (a false match has probability below 1e-30 per solve).
+ */
+#include "cc_field.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
+/* ------------------------------------------------------------------------ */
+/* Memory                                                                     */
+/* ------------------------------------------------------------------------ */
+
+#define CC_FIELD_N_ARRAYS 15
+
+static size_t seen_entries(int n) { return (size_t)(CC_FIELD_MAX_ITERATIONS + 2 * n); }
+
+size_t cc_field_bytes(int n) {
+    return (size_t)CC_FIELD_N_ARRAYS * (size_t)n * sizeof(double) + 2 * seen_entries(n) * sizeof(unsigned long long) +
+           2 * (size_t)n;
+}
+
+void cc_field_attach(cc_field *f, void *block, int n) {
+    double *p = (double *)block;
+    double **arrays[CC_FIELD_N_ARRAYS];
+    int k;
+    arrays[0] = &f->I;
+    arrays[1] = &f->P;
+    arrays[2] = &f->I_next;
+    arrays[3] = &f->P_next;
+    arrays[4] = &f->I_app;
+    arrays[5] = &f->P_app;
+    arrays[6] = &f->P_old;
+    arrays[7] = &f->P_new;
+    arrays[8] = &f->base;
+    arrays[9] = &f->u;
+    arrays[10] = &f->d;
+    arrays[11] = &f->du;
+    arrays[12] = &f->dl;
+    arrays[13] = &f->b0;
+    arrays[14] = &f->b1;
+    f->n = n;
+    for (k = 0; k < CC_FIELD_N_ARRAYS; k++) *arrays[k] = p + (size_t)k * (size_t)n;
+    f->seen = (unsigned long long *)(p + (size_t)CC_FIELD_N_ARRAYS * (size_t)n);
+    f->S = (unsigned char *)(f->seen + 2 * seen_entries(n));
+    f->S_new = f->S + n;
+    f->app_ok = 0;
+    f->app_load = f->app_dr = f->app_delta0 = 0.0;
+    f->fail_load = 0.0;
+    f->fail_limit = f->fail_code = 0;
+}
+
+int cc_field_check_nodes(long n, char *msg, size_t size) {
+    if (n >= CC_FIELD_MIN_NODES && n <= CC_FIELD_MAX_NODES && n % 2 == 0) return 0;
+    snprintf(msg, size, "history_nodes = %ld: must be an even integer from %d to %d", n, CC_FIELD_MIN_NODES,
+             CC_FIELD_MAX_NODES);
+    return 1;
+}
+
+void cc_field_empty(cc_field *f, cc_field_state *fs, int nodes) {
+    memset(fs, 0, sizeof *fs);
+    fs->nodes = nodes;
+    if (nodes > 0 && f->n == nodes) {
+        memset(f->I, 0, (size_t)nodes * sizeof(double));
+        memset(f->P, 0, (size_t)nodes * sizeof(double));
+    }
+    f->app_ok = 0;
+}
+
+void cc_field_commit(cc_field *f) {
+    double *t = f->I;
+    f->I = f->I_next;
+    f->I_next = t;
+    t = f->P;
+    f->P = f->P_next;
+    f->P_next = t;
+    f->app_ok = 0;
+}
+
+void cc_field_forget(cc_field *f) { f->app_ok = 0; }
+
+/* ------------------------------------------------------------------------ */
+/* Operators (HistoryField.__init__, _K, neg_laplacian)                       */
+/* ------------------------------------------------------------------------ */
+
+/* area weight omega_j (omega_0 = 1/8), (r_j +- dr/2)/dr, K's diagonal, j^2: exact small numbers */
+static double omega(int j) { return j == 0 ? 0.125 : (double)j; }
+static double k_plus(int j) { return (double)j + 0.5; }
+static double k_minus(int j) { return j == 0 ? 0.0 : (double)j - 0.5; }
+static double kdiag(int j) { return k_plus(j) + k_minus(j); }
+static double j2(int j) { return (double)j * (double)j; }
+
+/* (K v)_j, K symmetric tridiagonal, v_N = 0 */
+static double K_at(const double *v, int j, int n) {
+    double Kv = kdiag(j) * v[j];
+    if (j < n - 1) Kv -= k_plus(j) * v[j + 1];
+    if (j > 0) Kv -= k_minus(j) * v[j - 1];
+    return Kv;
+}
+
+/* -kappa (1/r)(r v')' at node j: kappa K v / (dr^2 omega) */
+static double neg_laplacian_at(double kappa, const double *v, int j, int n, double dr) {
+    return kappa * K_at(v, j, n) / (dr * dr * omega(j));
+}
+
+static double field_kappa(const cc_constants *c) { return 0.5 * (1.0 + 1.0 / (c->s * c->s)); }
+
+/* ------------------------------------------------------------------------ */
+/* Tridiagonal solve: LAPACK dgtsv (reference implementation, partial        */
+/* pivoting), two right-hand sides.  The pivoting branch is taken: in exact   */
+/* arithmetic the pivot ties with the subdiagonal (K has zero row sums), so    */
+/* rounding decides (a few per cent of the rows).                             */
+/* ------------------------------------------------------------------------ */
+
+/* dl[0..n-2], d[0..n-1], du[0..n-2] are overwritten; b0, b1 receive the solutions.
+ * Returns 0, or i > 0 if U(i, i) is exactly zero (LAPACK's INFO). */
+static int gtsv2(int n, double *dl, double *d, double *du, double *b0, double *b1) {
+    int i;
+    for (i = 0; i < n - 1; i++) {
+        if (fabs(d[i]) >= fabs(dl[i])) { /* no row interchange */
+            double fact;
+            if (d[i] == 0.0) return i + 1;
+            fact = dl[i] / d[i];
+            d[i + 1] = d[i + 1] - fact * du[i];
+            b0[i + 1] = b0[i + 1] - fact * b0[i];
+            b1[i + 1] = b1[i + 1] - fact * b1[i];
+            if (i < n - 2) dl[i] = 0.0;
+        } else { /* interchange rows i and i + 1 */
+            const double fact = d[i] / dl[i];
+            double temp;
+            d[i] = dl[i];
+            temp = d[i + 1];
+            d[i + 1] = du[i] - fact * temp;
+            if (i < n - 2) {
+                dl[i] = du[i + 1];
+                du[i + 1] = -fact * dl[i];
+            }
+            du[i] = temp;
+            temp = b0[i];
+            b0[i] = b0[i + 1];
+            b0[i + 1] = temp - fact * b0[i + 1];
+            temp = b1[i];
+            b1[i] = b1[i + 1];
+            b1[i + 1] = temp - fact * b1[i + 1];
+        }
+    }
+    if (d[n - 1] == 0.0) return n;
+    {
+        double *b = b0;
+        int k;
+        for (k = 0; k < 2; k++, b = b1) {
+            b[n - 1] = b[n - 1] / d[n - 1];
+            if (n > 1) b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) / d[n - 2];
+            for (i = n - 3; i >= 0; i--) b[i] = (b[i] - du[i] * b[i + 1] - dl[i] * b[i + 2]) / d[i];
+        }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* One instant: HistoryField.solve and _lcp                                   */
+/* ------------------------------------------------------------------------ */
+
+/* splitmix64 finaliser */
+static unsigned long long mix64(unsigned long long x) {
+    x += 0x9e3779b97f4a7c15ULL;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+}
+
+/* two independent 64-bit fingerprints of an active set */
+static void fingerprint(const unsigned char *S, int n, unsigned long long *h1, unsigned long long *h2) {
+    unsigned long long a = 0xcbf29ce484222325ULL, b = 0;
+    int j;
+    for (j = 0; j < n; j++) {
+        a = (a ^ S[j]) * 0x100000001b3ULL; /* FNV-1a */
+        if (S[j]) b += mix64((unsigned long long)j);
+    }
+    *h1 = a;
+    *h2 = b;
+}
+
+/* HistoryField._lcp: P (out), *delta0; returns CC_FIELD_OK or an error */
+static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double dr, const double *I,
+               const double *P_old, double *P, double *delta0_out, int *iterations) {
+    const int n = f->n;
+    const double m = c->m, chi = c->chi;
+    const double kappa = field_kappa(c);
+    const double cc = 1.0 + 0.5 * chi * dt;
+    const double ck = cc * kappa;
+    const double base_coef = 2.0 * c->delta_coef * dr * dr;
+    const double target = F / (2.0 * M_PI * c->s * m * dr * dr); /* sum omega u */
+    const int limit = CC_FIELD_MAX_ITERATIONS + 2 * n;
+    double *base = f->base, *u = f->u;
+    unsigned char *S = f->S, *S_new = f->S_new;
+    int j, it, any = 0, n_seen = 0;
+    /* q/m in u, then base = 2 delta_coef r^2 + (-Lap_h)(q/m), q = chi (I + dt/2 P_old) */
+    for (j = 0; j < n; j++) u[j] = chi * (I[j] + (0.5 * dt) * P_old[j]) / m;
+    for (j = 0; j < n; j++) base[j] = base_coef * j2(j) + neg_laplacian_at(kappa, u, j, n, dr);
+    for (j = 0; j < n; j++) {
+        S[j] = P_old[j] > 0.0;
+        any |= S[j];
+    }
+    if (!any) { /* no contact to start from: the elastic closed-form zone, eq. 2.7Phb */
+        const double r2 = cbrt(F / c->C);
+        for (j = 0; j < n; j++) S[j] = dr * dr * j2(j) < r2;
+        S[0] = 1;
+    }
+    for (it = 1; it <= limit; it++) {
+        double s1 = 0.0, s2 = 0.0, delta0, umax, lscale, tol_u, tol_l;
+        int same = 1, rc;
+        /* rows off S: u_j = 0 (identity); couplings to nodes off S dropped */
+        for (j = 0; j < n; j++) {
+            f->d[j] = S[j] ? ck * kdiag(j) : 1.0;
+            f->b0[j] = S[j] ? dr * dr * omega(j) : 0.0;
+            f->b1[j] = f->b0[j] * base[j];
+        }
+        for (j = 0; j < n - 1; j++) {
+            const int link = S[j] && S[j + 1];
+            f->du[j] = link ? -ck * k_plus(j) : 0.0;
+            f->dl[j] = link ? -ck * k_minus(j + 1) : 0.0;
+        }
+        rc = gtsv2(n, f->dl, f->d, f->du, f->b0, f->b1);
+        if (rc) return CC_FIELD_SINGULAR;
+        for (j = 0; j < n; j++) s1 += omega(j) * f->b0[j];
+        for (j = 0; j < n; j++) s2 += omega(j) * f->b1[j];
+        delta0 = (target + s2) / s1;
+        umax = 1e-300;
+        lscale = 1e-300;
+        for (j = 0; j < n; j++) {
+            const double bd = fabs(base[j] - delta0);
+            u[j] = S[j] ? delta0 * f->b0[j] - f->b1[j] : 0.0;
+            if (u[j] > umax) umax = u[j];
+            if (bd > lscale) lscale = bd;
+        }
+        tol_u = -CC_FIELD_SET_RTOL * umax;
+        tol_l = -CC_FIELD_SET_RTOL * lscale;
+        for (j = 0; j < n; j++) {
+            if (S[j]) {
+                S_new[j] = u[j] > tol_u;
+            } else {
+                const double lam = cc * neg_laplacian_at(kappa, u, j, n, dr) + base[j] - delta0;
+                S_new[j] = lam < tol_l;
+            }
+            same &= S_new[j] == S[j];
+        }
+        if (same) {
+            for (j = 0; j < n; j++) P[j] = m * (u[j] > 0.0 ? u[j] : 0.0);
+            *delta0_out = delta0;
+            *iterations = it;
+            return CC_FIELD_OK;
+        }
+        {
+            unsigned long long h1, h2;
+            int k, cycling = 0;
+            fingerprint(S_new, n, &h1, &h2);
+            for (k = 0; k < n_seen && !cycling; k++) cycling = f->seen[2 * k] == h1 && f->seen[2 * k + 1] == h2;
+            if (cycling) { /* keep the strictly positive part */
+                for (j = 0; j < n; j++) S_new[j] = S[j] && u[j] > 0.0;
+            }
+            f->seen[2 * n_seen] = h1;
+            f->seen[2 * n_seen + 1] = h2;
+            n_seen++;
+        }
+        {
+            unsigned char *t = S;
+            S = S_new;
+            S_new = t;
+        }
+        any = 0;
+        for (j = 0; j < n; j++) any |= S[j];
+        if (!any) memset(S, 1, (size_t)n);
+    }
+    *iterations = limit;
+    return CC_FIELD_NOT_CONVERGED;
+}
+
+/* HistoryField.coarsened, in place: drop every other node */
+static void coarsen(double *v, int n) {
+    const int half = n / 2;
+    int j;
+    for (j = 0; j < half; j++) v[j] = v[2 * j];
+    for (j = half; j < n; j++) v[j] = 0.0;
+}
+
+int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, double *dr_io, double *I, double *P_old,
+                   double *P, double *delta0) {
+    const int n = f->n;
+    double dr = *dr_io;
+    int its = 0, rc, j, last;
+    if (dr == 0.0) { /* HistoryField.initial_spacing: the closed-form zone over N/2 nodes, eq. 2.7Phb;
+                        * cube roots apart: F / C underflows to 0 for the smallest loads */
+        const double a = cbrt(sqrt(F)) / cbrt(sqrt(c->C));
+        dr = 2.0 * a / n;
+    }
+    for (;;) {
+        if (!(dr > 0.0 && dr <= 1e300)) {
+            f->fail_load = F;
+            f->fail_limit = 0;
+            f->fail_code = CC_FIELD_OVERFLOW;
+            return CC_FIELD_OVERFLOW;
+        }
+        rc = lcp(f, c, F, dt, dr, I, P_old, P, delta0, &its);
+        if (rc) {
+            f->fail_load = F;
+            f->fail_limit = its;
+            f->fail_code = rc;
+            return rc;
+        }
+        last = -1;
+        for (j = n - 1; j >= 0 && last < 0; j--)
+            if (P[j] > 0.0) last = j;
+        if (last < n - CC_FIELD_COARSEN_MARGIN) {
+            *dr_io = dr;
+            return CC_FIELD_OK;
+        }
+        coarsen(I, n);
+        coarsen(P_old, n);
+        dr = 2.0 * dr;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* Outputs of a solved field (HistoryField.geometry, _ring_end, _peak)         */
+/* ------------------------------------------------------------------------ */
+
+static double clamp(double x, double lo, double hi) {
+    const double y = x > lo ? x : lo; /* max(x, lo), x not NaN */
+    return y < hi ? y : hi;
+}
+
+/* _ring_end: end of a ring of contact nodes in node units (inward = -1: outer end, +1: inner) */
+static double ring_end(const double *P, int k, int inward, int length) {
+    const int step = -inward;
+    if (length >= 4) {
+        const double y0 = sqrt(P[k - 3 * step]);
+        const double y1 = sqrt(P[k - 2 * step]);
+        const double y2 = sqrt(P[k - step]);
+        const double d2 = y2 - 2.0 * y1 + y0;
+        const double A = 0.5 * d2;
+        const double B = (y2 - y1) + 0.5 * d2;
+        double x = NAN;
+        if (fabs(A) <= 1e-12 * fabs(B)) {
+            x = B != 0.0 ? -y2 / B : NAN;
+        } else {
+            const double disc = B * B - 4.0 * A * y2;
+            if (disc >= 0.0) {
+                const double q = -0.5 * (B + copysign(sqrt(disc), B));
+                const double x1 = q / A, x2 = q != 0.0 ? y2 / q : NAN;
+                x = (fabs(x1 - 1.5) <= fabs(x2 - 1.5) || x2 != x2) ? x1 : x2;
+            }
+        }
+        if (x == x) return k + step * (clamp(x, 1.0, 2.5) - 1.0);
+    }
+    if (length >= 2) {
+        const double f0 = P[k - step], f1 = P[k];
+        const double den = f0 - 2.0 * f1;
+        if (den > 0.0) return k + step * clamp(0.5 * f0 / den, 0.0, 1.0);
+    }
+    return k + 0.5 * step;
+}
+
+/* _peak: the largest nodal pressure, refined by the vertex of the parabola through its neighbours */
+static double peak(const double *P, int n) {
+    int j = 0, i;
+    double f0, f1, f2, den;
+    for (i = 1; i < n; i++)
+        if (P[i] > P[j]) j = i;
+    f1 = P[j];
+    f0 = j > 0 ? P[j - 1] : P[1];
+    if (j + 1 >= n) return f1;
+    f2 = P[j + 1];
+    den = f0 - 2.0 * f1 + f2;
+    if (den < 0.0) return f1 - pow(f2 - f0, 2.0) / (8.0 * den);
+    return f1;
+}
+
+void cc_field_geometry(const cc_field *f, const cc_constants *c, double dr, const double *P, double delta0,
+                       cc_outputs *out) {
+    const int n = f->n;
+    double m2 = 0.0, m4 = 0.0, a;
+    int j = 0, any = 0;
+    out->delta0 = delta0;
+    for (j = 0; j < n && !any; j++) any = P[j] > 0.0;
+    if (!any) {
+        out->a = out->b = out->contact_area = out->p_max = 0.0;
+        return;
+    }
+    j = 0;
+    while (j < n) {
+        int k;
+        double r_out, r_in;
+        if (!(P[j] > 0.0)) {
+            j++;
+            continue;
+        }
+        k = j;
+        while (k + 1 < n && P[k + 1] > 0.0) k++;
+        r_out = dr * ring_end(P, k, -1, k - j + 1);
+        r_in = j == 0 ? 0.0 : dr * clamp(ring_end(P, j, +1, k - j + 1), 0.0, (double)j);
+        m2 += r_out * r_out - r_in * r_in;
+        m4 += pow(r_out, 4.0) - pow(r_in, 4.0);
+        j = k + 1;
+    }
+    a = sqrt(m4 / m2);
+    out->a = a;
+    out->b = c->s * a;
+    out->contact_area = M_PI * c->s * m2;
+    out->p_max = peak(P, n);
+}
+
+/* ------------------------------------------------------------------------ */
+/* ContactHistory: outputs and time stepping                                  */
+/* ------------------------------------------------------------------------ */
+
+/* ContactHistory._field_now: the field with load > 0 applied now (I fixed); the cache is used
+ * and filled when (I, P) is the state of f.  *dr, *Ir, *Pr, *delta0 point at the answer. */
+static int field_now(cc_field *f, const cc_constants *c, const cc_field_state *fs, const double *I, const double *P,
+                     double load, double *dr, const double **Ir, const double **Pr, double *delta0) {
+    const int is_state = I == f->I;
+    int rc;
+    if (load == fs->load) {
+        *dr = fs->dr;
+        *Ir = I;
+        *Pr = P;
+        *delta0 = fs->delta0;
+        return CC_FIELD_OK;
+    }
+    if (!(is_state && f->app_ok && f->app_load == load)) {
+        double d = fs->dr, dl0 = 0.0;
+        f->app_ok = 0;
+        memcpy(f->I_app, I, (size_t)f->n * sizeof(double));
+        memcpy(f->P_old, P, (size_t)f->n * sizeof(double));
+        rc = cc_field_solve(f, c, load, 0.0, &d, f->I_app, f->P_old, f->P_app, &dl0);
+        if (rc) return rc;
+        f->app_dr = d;
+        f->app_delta0 = dl0;
+        f->app_load = load;
+        f->app_ok = is_state;
+    }
+    *dr = f->app_dr;
+    *Ir = f->I_app;
+    *Pr = f->P_app;
+    *delta0 = f->app_delta0;
+    return CC_FIELD_OK;
+}
+
+int cc_contact_outputs(cc_field *f, const cc_constants *c, const cc_history *hist, const cc_field_state *fs,
+                       const double *I, const double *P, int closed_form_only, double F, cc_outputs *out) {
+    const double load = F > 0.0 ? F : 0.0;
+    cc_outputs geo;
+    double dr, delta0;
+    const double *Is, *Ps;
+    int rc;
+    cc_outputs_now(c, hist, F, out);
+    if (!closed_form_only) out->valid = 1; /* chi = 0 without the field: the closed form is exact */
+    if (!fs || fs->nodes == 0) return CC_FIELD_OK;
+    if (load == 0.0 || !(fs->has_unloaded || out->unloading)) return CC_FIELD_OK;
+    rc = field_now(f, c, fs, I, P, load, &dr, &Is, &Ps, &delta0);
+    if (rc) return rc;
+    cc_field_geometry(f, c, dr, Ps, delta0, &geo);
+    if (out->unloading) {
+        out->a = geo.a;
+        out->b = geo.b;
+        out->delta0 = geo.delta0;
+        out->contact_area = geo.contact_area;
+    }
+    out->p_max = geo.p_max;
+    return CC_FIELD_OK;
+}
+
+int cc_field_substeps(double chi, double h) {
+    const double x = ceil(chi * h / CC_FIELD_MAX_CHI_DT);
+    if (!(x >= 1.0)) return 1; /* also NaN */
+    return x < CC_FIELD_MAX_SUBSTEPS ? (int)x : CC_FIELD_MAX_SUBSTEPS;
+}
+
+int cc_field_advance(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F0, double dFdt, double h,
+                     cc_field_state *fs_next) {
+    const int n = f->n;
+    const double load0 = F0 > 0.0 ? F0 : 0.0;
+    double *I = f->I_next, *P = f->P_next;
+    double dr = fs->dr, delta0 = fs->delta0, load = load0, dt;
+    int n_sub, k, j, rc;
+    if (load0 > 0.0) {
+        const double *Is, *Ps;
+        rc = field_now(f, c, fs, f->I, f->P, load0, &dr, &Is, &Ps, &delta0);
+        if (rc) return rc;
+        memcpy(I, Is, (size_t)n * sizeof(double));
+        memcpy(P, Ps, (size_t)n * sizeof(double));
+    } else {
+        memcpy(I, f->I, (size_t)n * sizeof(double));
+        for (j = 0; j < n; j++) P[j] = f->P[j] * 0.0;
+    }
+    if (dFdt == 0.0 && c->chi * h <= CC_FIELD_EXPLICIT_CHI_H) {
+        /* ContactHistory._advance_field: a short held step takes the one solve at its start,
+         * I += h P(t_n+); P stays as the warm start (load -1: not the solution at t_n + h) */
+        if (load0 > 0.0)
+            for (j = 0; j < n; j++) I[j] = I[j] + h * P[j];
+        fs_next->nodes = fs->nodes;
+        fs_next->has_unloaded = fs->has_unloaded;
+        fs_next->dr = dr;
+        fs_next->load = load0 > 0.0 ? -1.0 : 0.0;
+        fs_next->delta0 = load0 > 0.0 ? delta0 : 0.0;
+        return CC_FIELD_OK;
+    }
+    n_sub = cc_field_substeps(c->chi, h);
+    dt = h / n_sub;
+    for (k = 1; k <= n_sub; k++) {
+        const double F_k = F0 + dFdt * (k == n_sub ? h : k * dt);
+        load = F_k > 0.0 ? F_k : 0.0;
+        if (load > 0.0) {
+            double *Pn = f->P_new;
+            rc = cc_field_solve(f, c, load, dt, &dr, I, P, Pn, &delta0);
+            if (rc) return rc;
+            for (j = 0; j < n; j++) {
+                I[j] = I[j] + (0.5 * dt) * (P[j] + Pn[j]);
+                P[j] = Pn[j];
+            }
+        } else {
+            for (j = 0; j < n; j++) {
+                I[j] = I[j] + (0.5 * dt) * P[j];
+                P[j] = P[j] * 0.0;
+            }
+            delta0 = 0.0;
+        }
+    }
+    fs_next->nodes = fs->nodes;
+    fs_next->has_unloaded = fs->has_unloaded;
+    fs_next->dr = dr;
+    fs_next->load = load;
+    fs_next->delta0 = delta0;
+    return CC_FIELD_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Output derivatives                                                         */
+/* ------------------------------------------------------------------------ */
+
+static int argmax(const double *P, int n) {
+    int j = 0, i;
+    for (i = 1; i < n; i++)
+        if (P[i] > P[j]) j = i;
+    return j;
+}
+
+/* the same discrete branch of the field: grid, contact nodes, node of the peak */
+static int same_branch(int n, double dr0, const double *P0, double dr1, const double *P1) {
+    int j;
+    if (dr0 != dr1) return 0;
+    for (j = 0; j < n; j++)
+        if ((P0[j] > 0.0) != (P1[j] > 0.0)) return 0;
+    return argmax(P0, n) == argmax(P1, n);
+}
+
+int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_history *hist,
+                                  const cc_field_state *fs, double F, double dFdt, cc_outputs *dout) {
+    cc_outputs o0, o1;
+    cc_history h1;
+    cc_field_state fs1;
+    const double *I0, *P0;
+    double dr0, delta0, rate, tau0, tau;
+    int rc, k;
+    cc_output_derivatives(c, hist, F, dFdt, dout);
+    if (!fs || fs->nodes == 0 || !(F > 0.0)) return CC_FIELD_OK;
+    rc = cc_contact_outputs(f, c, hist, fs, f->I, f->P, 0, F, &o0);
+    if (rc) return rc;
+    if (!(fs->has_unloaded || o0.unloading)) return CC_FIELD_OK;
+    rc = field_now(f, c, fs, f->I, f->P, F, &dr0, &I0, &P0, &delta0); /* the cached solution of o0 */
+    if (rc) return rc;
+    rate = fabs(dFdt) / F;
+    tau0 = 1e-6 / (c->chi > rate ? c->chi : rate);
+    for (k = 0, tau = tau0;; k++, tau *= 0.5) {
+        rc = cc_field_advance(f, c, fs, F, dFdt, tau, &fs1);
+        if (rc) return rc;
+        if (same_branch(f->n, dr0, P0, fs1.dr, f->P_next)) break;
+        if (k == 30) { /* a change of branch at this very instant: the first difference after all */
+            tau = tau0;
+            rc = cc_field_advance(f, c, fs, F, dFdt, tau, &fs1);
+            if (rc) return rc;
+            break;
+        }
+    }
+    h1 = *hist;
+    if (dFdt == 0.0) cc_step_held(c, &h1, F, tau);
+    else cc_step_linear(c, &h1, F, dFdt, tau);
+    fs1.has_unloaded = fs->has_unloaded || cc_shrinks(c, hist, F) || h1.KF_end < h1.KF_max * (1.0 - CC_VALIDITY_RTOL);
+    rc = cc_contact_outputs(f, c, &h1, &fs1, f->I_next, f->P_next, 0, F + dFdt * tau, &o1);
+    if (rc) return rc;
+    if (o0.unloading) {
+        dout->a = (o1.a - o0.a) / tau;
+        dout->b = (o1.b - o0.b) / tau;
+        dout->delta0 = (o1.delta0 - o0.delta0) / tau;
+        dout->contact_area = (o1.contact_area - o0.contact_area) / tau;
+    }
+    dout->p_max = (o1.p_max - o0.p_max) / tau;
+    return CC_FIELD_OK;
+}

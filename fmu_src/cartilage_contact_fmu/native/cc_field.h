@@ -1,0 +1,132 @@
+/*
+ * CartilageContact native model: the history field of the thin-layer model
+ * on one elliptic radius (unloading), and the combination of the closed form
+ * with it, in C99 with libm only.
+ *
+ * A port of model/cartilage_contact/history_field.py (HistoryField: the
+ * reduced obstacle problem, finite volumes on r_j = j dr, trapezoidal time
+ * stepping, primal-dual active set with delta0 as extra unknown, coarsening,
+ * geometry from the ring ends and second moments) and contact_history.py
+ * (ContactHistory: which one answers the outputs, the sub-steps of a
+ * communication step).  Same operations in the same order, so that both
+ * agree to rounding; the tridiagonal solves replicate LAPACK dgtsv, with its
+ * partial pivoting (scipy.linalg.lapack.dgtsv in the Python).
+ *
+ * Memory: all arrays of one instance are laid out in one block of
+ * cc_field_bytes(N) bytes, allocated at initialization with the host's
+ * allocator: 15 N doubles (state I, P; a step's result I, P before commit;
+ * the field with the load applied now I, P; solver work: P_old, P, base, u,
+ * three diagonals, two right-hand sides), 2 N bytes (active sets) and
+ * 16 (100 + 2 N) bytes (fingerprints of the active sets seen in one solve),
+ * i.e. 154 N + 1600 bytes: 41 kB for N = 256, 80 kB for N = 512, 632 kB for
+ * N = 4096.
+ */
+#ifndef CC_FIELD_H
+#define CC_FIELD_H
+
+#include <stddef.h>
+
+#include "cc_model.h"
+
+/* history_field.py: MIN_NODES, MAX_NODES, MAX_CHI_DT, COARSEN_MARGIN, MAX_ITERATIONS, _SET_RTOL;
+ * contact_history.py: MAX_SUBSTEPS */
+#define CC_FIELD_MIN_NODES 32
+#define CC_FIELD_MAX_NODES 4096
+#define CC_FIELD_MAX_CHI_DT 0.02
+/* Held steps with chi h up to this take one solve (EXPLICIT_CHI_H). */
+#define CC_FIELD_EXPLICIT_CHI_H 1e-4
+#define CC_FIELD_COARSEN_MARGIN 4
+#define CC_FIELD_MAX_ITERATIONS 100
+#define CC_FIELD_SET_RTOL 1e-13
+#define CC_FIELD_MAX_SUBSTEPS 5000
+
+/* Field solver outcomes */
+enum { CC_FIELD_OK = 0, CC_FIELD_NOT_CONVERGED = 1, CC_FIELD_SINGULAR = 2, CC_FIELD_OVERFLOW = 3 };
+
+/* Scalars of the contact state beyond the closed form (ContactState of contact_history.py);
+ * the arrays I[nodes], P[nodes] are in cc_field.  Part of the FMU state. */
+typedef struct {
+    int nodes;        /* N when the history field is run, else 0 (closed_form_only, chi = 0) */
+    int has_unloaded; /* the zone has shrunk at least once */
+    double dr;        /* node spacing [m] in the elliptic radius; 0 before the first load */
+    double load;      /* load [N] (>= 0) the field's pressure P belongs to (field_load); -1 after a
+                       * one-solve step: P is the pressure at the step's start, a warm start */
+    double delta0;    /* approach [m] of that solution (field_delta0) */
+} cc_field_state;
+
+/* The arrays of the history field (one block of cc_field_bytes(n) bytes). */
+typedef struct {
+    int n;
+    double *I, *P;           /* the state: I = int P dtau [Pa s], P [Pa] at r_j = j dr */
+    double *I_next, *P_next; /* a step's result before it is committed (cc_field_commit) */
+    /* the field with a load applied now (elastic response, I fixed): ContactHistory._field_now */
+    int app_ok;
+    double app_load, app_dr, app_delta0;
+    double *I_app, *P_app;
+    /* solver work */
+    double *P_old, *P_new, *base, *u, *d, *du, *dl, *b0, *b1;
+    unsigned char *S, *S_new;
+    unsigned long long *seen; /* two 64-bit fingerprints per active set seen */
+    /* diagnostics of the last failed solve: load [N], iteration limit, outcome */
+    double fail_load;
+    int fail_limit, fail_code;
+} cc_field;
+
+/* Bytes of the block for n nodes. */
+size_t cc_field_bytes(int n);
+
+/* Lay out the arrays of n nodes in `block` (cc_field_bytes(n) bytes, zeroed by the caller). */
+void cc_field_attach(cc_field *f, void *block, int n);
+
+/* 0 if n is an admissible number of nodes (even, CC_FIELD_MIN_NODES to CC_FIELD_MAX_NODES);
+ * otherwise the message of history_field.py's ValueError in msg and 1. */
+int cc_field_check_nodes(long n, char *msg, size_t size);
+
+/* The history-free field: I = P = 0, no grid. */
+void cc_field_empty(cc_field *f, cc_field_state *fs, int nodes);
+
+/* HistoryField.solve: the field at the end of a sub-step of length dt >= 0 with load F > 0
+ * there, from (*dr, I, P_old); the grid is laid (*dr == 0) or coarsened (I, P_old in place,
+ * *dr doubled) as needed.  P receives the pressure, *delta0 the approach.  Returns CC_FIELD_*. */
+int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, double *dr, double *I, double *P_old,
+                   double *P, double *delta0);
+
+/* HistoryField.geometry: delta0, a, b, contact_area, p_max of a solved field (into out). */
+void cc_field_geometry(const cc_field *f, const cc_constants *c, double dr, const double *P, double delta0,
+                       cc_outputs *out);
+
+/* ContactHistory.outputs: the outputs with load F applied now, from the closed-form history hist
+ * and the field (fs, I, P); (I, P) == (f->I, f->P) uses and fills the cache of the load applied
+ * now.  fs == NULL or fs->nodes == 0: the closed form alone, valid as the closed form's with
+ * closed_form_only, else true (chi = 0: exact for any history).  Returns CC_FIELD_*. */
+int cc_contact_outputs(cc_field *f, const cc_constants *c, const cc_history *hist, const cc_field_state *fs,
+                       const double *I, const double *P, int closed_form_only, double F, cc_outputs *out);
+
+/* ContactHistory._advance_field: the field (fs, f->I, f->P) over one step of length h with
+ * F(tau) = F0 + dFdt tau, into (fs_next, f->I_next, f->P_next); f->I, f->P unchanged.
+ * fs_next->has_unloaded is copied from fs (the caller sets it).  Returns CC_FIELD_*. */
+int cc_field_advance(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F0, double dFdt, double h,
+                     cc_field_state *fs_next);
+
+/* First time derivatives of a, b, delta0, p_max, contact_area with load F and dF/dt applied now.
+ * Where the closed form answers: exact (cc_output_derivatives).  Where the field answers (a, b,
+ * delta0, contact_area while unloading, p_max once the zone has shrunk): a forward difference
+ * over tau = 1e-6 / max(chi, |dF/dt| / F): the field advanced by tau with F(t + tau) = F + dF/dt tau
+ * (cc_field_advance: one trapezoidal sub-step), its outputs minus those now, over tau.  tau is
+ * halved (up to 30 times) while the advanced field is on another discrete branch (grid, contact
+ * nodes, node of the peak), so that a node entering or leaving the zone within tau does not turn
+ * the small jump of the discrete outputs into a rate.  Overwrites f->I_next, f->P_next.
+ * Returns CC_FIELD_*. */
+int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_history *hist,
+                                  const cc_field_state *fs, double F, double dFdt, cc_outputs *dout);
+
+/* Make (I_next, P_next) the state (swap) and forget the cache of the load applied now. */
+void cc_field_commit(cc_field *f);
+
+/* Forget the cache of the load applied now (after the state changed otherwise). */
+void cc_field_forget(cc_field *f);
+
+/* Number of sub-steps of a step of length h (min(MAX_SUBSTEPS, max(1, ceil(chi h / MAX_CHI_DT)))). */
+int cc_field_substeps(double chi, double h);
+
+#endif

@@ -1,0 +1,220 @@
+"""The FMUs' whole behaviour: the closed form while the zone grows, the history
+field once it has shrunk.
+
+:class:`ContactHistory` runs two integrators side by side over any
+non-negative load history:
+
+* :class:`~cartilage_contact.load_history.LoadHistory`, the exact closed form
+  (eqs. (2.3Ph), (2.7Phb), (3.11), (8.13)), and its running maximum
+  ``KF_max`` of ``K F`` (eq. (8.6));
+* :class:`~cartilage_contact.history_field.HistoryField`, the thin-layer
+  model reduced to the elliptic radius, from the first load on (so that its
+  history ``I = int P dtau`` is there when the zone first shrinks).
+
+Which one answers (the README's "Unloading"):
+
+* ``K F >= KF_max`` (to :data:`VALIDITY_RTOL`) and the zone has never shrunk:
+  the closed form, exact;
+* ``K F < KF_max`` (output ``unloading``): the zone lies inside its largest
+  extent, the closed form alone would be wrong: the history field;
+* ``K F`` back at ``KF_max`` after an episode: ``a``, ``b``, ``delta0`` and
+  the area are the closed form's again (``K P`` is then the loading solution
+  for the current ``K F``), the pressure keeps the episode's memory:
+  ``p_max`` from the history field.
+
+With ``closed_form_only`` the history field is not run: the closed form
+continued, ``valid`` false once ``K F`` fell below ``KF_max``.  With ``chi = 0``
+(impermeable layers) there is no memory and the closed form is exact for any
+history: the field is not run either.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .history_field import (
+    DEFAULT_NODES,
+    EXPLICIT_CHI_H,
+    MAX_CHI_DT,
+    FieldError,
+    FieldSolution,
+    FieldState,
+    HistoryField,
+)
+from .load_history import VALIDITY_RTOL, ContactOutputs, HistoryState, LoadHistory
+from .parameters import DerivedConstants
+
+__all__ = ["ContactHistory", "ContactState", "FieldError", "MAX_SUBSTEPS"]
+
+#: Largest number of trapezoidal sub-steps in one step (``chi h`` up to
+#: ``MAX_SUBSTEPS * MAX_CHI_DT`` keeps the sub-step bound).
+MAX_SUBSTEPS = 5000
+
+
+class ContactState(NamedTuple):
+    """Everything :class:`ContactHistory` carries from step to step.
+
+    Attributes
+    ----------
+    closed : HistoryState
+        State of the closed-form integrator (``F_int``, ``K F``, ``KF_max``, ...).
+    field : FieldState or None
+        The history field; None when it is not run.
+    field_load : float
+        Load [N] (>= 0) the field's pressure ``field.P`` belongs to at the state's
+        time; -1 after a one-solve step, where ``field.P`` is the pressure at the
+        start of the step (a warm start, solved again when asked for).
+    field_delta0 : float
+        Approach [m] of that solution.
+    has_unloaded : bool
+        The zone has shrunk at least once.
+    """
+
+    closed: HistoryState
+    field: FieldState | None
+    field_load: float = 0.0
+    field_delta0: float = 0.0
+    has_unloaded: bool = False
+
+
+class ContactHistory:
+    """The contact through any non-negative load history (module docstring).
+
+    Parameters
+    ----------
+    const : DerivedConstants
+        Derived constants of the contact.
+    closed_form_only : bool
+        True: the closed form continued, flagged by ``valid`` (no history field).
+    nodes : int
+        Radial nodes of the history field.
+    state : ContactState, optional
+        State to start from (default: unloaded at ``time``).
+    time : float
+        Start time [s] when no state is given.
+
+    Usage: ``outputs(F)`` gives the outputs with load F applied now (direct
+    feedthrough); ``step(F, h)`` holds F for h seconds; ``step_linear(F0,
+    dFdt, h)`` lets it vary linearly.  ``F < 0`` counts as 0.  Non-finite
+    loads, bad step lengths and overflowing states raise :class:`ValueError`
+    (state unchanged); a field that cannot be solved raises
+    :class:`FieldError` (state unchanged).
+    """
+
+    __slots__ = ("const", "closed_form_only", "field", "closed", "state", "_applied")
+
+    def __init__(
+        self,
+        const: DerivedConstants,
+        closed_form_only: bool = False,
+        nodes: int = DEFAULT_NODES,
+        state: ContactState | None = None,
+        time: float = 0.0,
+    ):
+        self.const = const
+        self.closed_form_only = bool(closed_form_only)
+        runs_field = not self.closed_form_only and const.chi > 0.0
+        field = HistoryField(const, nodes)  # checks nodes whatever the mode
+        self.field = field if runs_field else None
+        if state is None:
+            state = ContactState(HistoryState(time=time), self.field.empty() if runs_field else None)
+        elif (state.field is None) == runs_field:
+            raise ValueError("state does not match the mode (history field present/absent)")
+        elif runs_field and state.field.I.shape != (nodes,):
+            raise ValueError(f"state has {state.field.I.size} radial nodes, the FMU {nodes}")
+        self.closed = LoadHistory(const, state.closed)
+        self.state = state
+        self._applied: tuple[float, FieldSolution] | None = None
+
+    # -- the field's answer to a load applied now ------------------------------------
+    def _field_now(self, load: float) -> FieldSolution:
+        """The field with ``load`` [N] > 0 applied now (elastic response, I fixed);
+        cached per load."""
+        st = self.state
+        field = st.field
+        if load == st.field_load:
+            return FieldSolution(field.dr, field.I, field.P, field.P, st.field_delta0, 0)
+        cached = self._applied
+        if cached is not None and cached[0] == load:
+            return cached[1]
+        sol = self.field.solve(field, load, 0.0)
+        self._applied = (load, sol)
+        return sol
+
+    def outputs(self, F: float) -> ContactOutputs:
+        """Outputs with load F [N] applied now (module docstring)."""
+        cf = self.closed.outputs(F)
+        if self.field is None:  # closed_form_only (flagged by valid), or chi = 0 (exact for any history)
+            return cf if self.closed_form_only else cf._replace(valid=True)
+        load = F if F > 0.0 else 0.0
+        has_unloaded = self.state.has_unloaded or cf.unloading
+        if load == 0.0 or not has_unloaded:
+            return cf._replace(valid=True)
+        sol = self._field_now(load)
+        geo = self.field.geometry(sol.dr, sol.P, sol.delta0)
+        if cf.unloading:
+            return ContactOutputs(geo.a, geo.b, geo.delta0, geo.p_max, geo.contact_area, True, cf.KF, True)
+        return cf._replace(p_max=geo.p_max, valid=True)
+
+    # -- time stepping ------------------------------------------------------------------
+    def step(self, F: float, h: float) -> ContactState:
+        """Hold load F [N] for h [s] >= 0; return (and keep) the new state."""
+        return self._advance(F, 0.0, h)
+
+    def step_linear(self, F0: float, dFdt: float, h: float) -> ContactState:
+        """Let the load vary linearly, ``F(tau) = F0 + dFdt tau`` [N] on ``[t, t + h)``."""
+        return self._advance(F0, dFdt, h)
+
+    def _advance(self, F0: float, dFdt: float, h: float) -> ContactState:
+        st = self.state
+        shrinks_now = self.closed.shrinks(F0) if math.isfinite(F0) else False
+        closed = self.closed.step_linear(F0, dFdt, h) if dFdt != 0.0 else self.closed.step(F0, h)
+        self.closed.state = st.closed  # committed below, once the field has been advanced too
+        has_unloaded = st.has_unloaded or shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL)
+        field, field_load, field_delta0 = st.field, st.field_load, st.field_delta0
+        if self.field is not None:
+            field, field_load, field_delta0 = self._advance_field(F0, dFdt, h)
+        self.closed.state = closed
+        self.state = ContactState(closed, field, field_load, field_delta0, has_unloaded)
+        self._applied = None
+        return self.state
+
+    def _advance_field(self, F0: float, dFdt: float, h: float) -> tuple[FieldState, float, float]:
+        """The field over one step: the load applied at the start (dt = 0),
+        then trapezoidal sub-steps of ``chi dt <= MAX_CHI_DT`` (at most
+        :data:`MAX_SUBSTEPS`).  A held step with ``chi h <= EXPLICIT_CHI_H``
+        takes the one solve at its start: ``I += h P(t_n+)``.  Within a held
+        step P changes by creep alone, ``|dP/dt| <~ chi P``, so the increment of
+        I is off by at most ``chi h / 2`` of itself (5e-5 at the bound; gait at
+        1 kHz: ``chi h ~ 1e-6``); the trapezoidal rule would cost a second
+        solve per step."""
+        st = self.state
+        solver = self.field
+        load0 = F0 if F0 > 0.0 else 0.0
+        dr, I, P = st.field  # noqa: E741
+        delta0 = st.field_delta0
+        if load0 > 0.0:
+            sol = self._field_now(load0)
+            dr, I, P, delta0 = sol.dr, sol.I, sol.P, sol.delta0  # noqa: E741
+        else:
+            P = P * 0.0
+        if dFdt == 0.0 and self.const.chi * h <= EXPLICIT_CHI_H:
+            if load0 == 0.0:
+                return FieldState(dr, I, P), 0.0, 0.0
+            return FieldState(dr, I + h * P, P), -1.0, delta0
+        n_sub = min(MAX_SUBSTEPS, max(1, math.ceil(self.const.chi * h / MAX_CHI_DT)))
+        dt = h / n_sub
+        load = load0
+        for k in range(1, n_sub + 1):
+            F_k = F0 + dFdt * (h if k == n_sub else k * dt)
+            load = F_k if F_k > 0.0 else 0.0
+            if load > 0.0:
+                sol = solver.solve(FieldState(dr, I, P), load, dt)
+                I = sol.I + (0.5 * dt) * (sol.P_old + sol.P)  # noqa: E741
+                dr, P, delta0 = sol.dr, sol.P, sol.delta0
+            else:
+                I = I + (0.5 * dt) * P  # noqa: E741
+                P = P * 0.0
+                delta0 = 0.0
+        return FieldState(dr, I, P), load, delta0

@@ -1,0 +1,357 @@
+"""The history field of the thin-layer model on one elliptic radius: unloading.
+
+While the contact zone grows, the closed form answers exactly.  When it
+shrinks (``K F`` falls below its largest value so far), points that leave the
+contact keep their accumulated ``I = int P dtau`` (the layer law, eq. (1.3),
+has no recovery term) and the zone, the approach and the pressure follow from
+the obstacle problem of the numerical solver (``docs/readme_solver.md``)::
+
+    P >= 0,   lam = Phi - delta0 + (1/m) (-Lap) (P + chi I) >= 0,   P lam = 0,
+    int P dA = F(t).
+
+Reduction to one dimension
+--------------------------
+With ``x1 = r cos(phi)``, ``x2 = s r sin(phi)`` (``r`` the elliptic radius,
+``s = b/a`` of eq. (3.9), axes along the principal axes of the gap) every
+field of the loading solution is a function of ``r`` alone: ``K P =
+p0 (1 - r^2/a^2)^2`` (eq. (8.12)).  The field is kept as a function of ``r``
+and the problem is projected onto such functions (averaged over ``phi``)::
+
+    -Lap f  ->  -kappa (1/r) (r f')',      kappa = (1 + s^-2)/2,
+    Phi     ->  2 c r^2,                   c = (1/8) (1/R1 + s^2/R2)  (eq. (2.3Ph)),
+    int dA  ->  2 pi s int r dr.
+
+For ``K P = p0 (1 - r^2/a^2)^2`` this reproduces eqs. (2.3Ph) and (3.11)
+exactly (``delta0 = c a^2``, ``p0 = (m/32) s^2/(s^2+1) (1/R1 + s^2/R2) a^4``):
+the reduced problem has the closed form as its loading solution.  For
+``s = 1`` it is the axisymmetric problem itself; for ``s != 1`` an unloading
+zone is not exactly an ellipse and the reduction is an approximation, measured
+against the 2-D solver in ``tests/test_unloading_accuracy.py``.
+
+Discretisation
+--------------
+* Space: nodes ``r_j = j dr``, ``j = 0 .. N-1``, ``P = 0`` at ``r_N``; finite
+  volumes (cell ``[r_j - dr/2, r_j + dr/2]``, area weight ``dr^2 omega_j``,
+  ``omega_0 = 1/8``, ``omega_j = j``), so ``-Lap_h`` is ``kappa K/(dr^2
+  omega)`` with ``K`` symmetric tridiagonal (exact on ``r^2``).  The grid is
+  laid at the first positive load, the zone covering ``N/2`` nodes; when the
+  zone reaches the last nodes, every other node is dropped (``dr`` doubles,
+  exact for the nodal values kept), so loads above any initial guess are
+  followed, never clipped.
+* Time: trapezoidal ``I``, as the 2-D solver: ``I_n = I_{n-1} + dt/2
+  (P_{n-1} + P_n)``; a held load step of length h is cut into
+  ``ceil(chi h / MAX_CHI_DT)`` sub-steps.  A load applied at an instant is
+  the elastic response at fixed ``I`` (``dt = 0``).  Short held steps
+  (``chi h <= EXPLICIT_CHI_H``, gait at 1 kHz has ``chi h ~ 1e-6``) take one
+  solve: ``I += h P(t_n+)``, the pressure of the load just applied; within a
+  held step P changes only by creep, so the increment of I is off by
+  ``chi h / 2`` of itself at most (see ``contact_history``).
+* Each solve: primal-dual active set on the tridiagonal system (M-matrix),
+  ``delta0`` from the load, warm-started from the last contact set.
+* Geometry: the zone is a union of elliptic rings ``r_in < r < r_out``, each
+  end between nodes where ``sqrt(P)``, continued from the nodes before the
+  last, vanishes (:func:`_ring_end`); ``a`` and ``b = s a`` are the
+  semi-axes of the ellipse with the zone's second moments of area,
+  ``a^2 = sum(r_out^4 - r_in^4) / sum(r_out^2 - r_in^2)``, the area is
+  ``pi s sum(r_out^2 - r_in^2)`` (``pi a b`` for one ellipse).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg.lapack import dgtsv
+
+from .parameters import DerivedConstants
+
+__all__ = [
+    "DEFAULT_NODES",
+    "EXPLICIT_CHI_H",
+    "MAX_CHI_DT",
+    "MAX_NODES",
+    "MIN_NODES",
+    "FieldError",
+    "FieldState",
+    "FieldSolution",
+    "HistoryField",
+]
+
+#: Default number of radial nodes N.
+DEFAULT_NODES = 256
+#: Largest sub-step ``chi dt`` [dimensionless] of the trapezoidal rule.
+MAX_CHI_DT = 0.02
+#: Held steps with ``chi h`` [dimensionless] up to this take one solve (module docstring).
+EXPLICIT_CHI_H = 1e-4
+#: Smallest and largest number of radial nodes accepted.
+MIN_NODES = 32
+MAX_NODES = 4096
+#: The grid is coarsened when the zone reaches node ``N - COARSEN_MARGIN``.
+COARSEN_MARGIN = 4
+#: Limit of active-set iterations per solve.
+MAX_ITERATIONS = 100  # plus 2 per node: a large jump moves the boundary ~1.5 nodes an iteration
+#: Relative tolerance of the active-set updates (as the 2-D solver).
+_SET_RTOL = 1e-13
+
+
+class FieldError(RuntimeError):
+    """The history field could not be solved (active set not converged)."""
+
+
+class FieldState(NamedTuple):
+    """State of the history field.
+
+    Attributes
+    ----------
+    dr : float
+        Node spacing [m] in the elliptic radius (0 before the first load).
+    I : ndarray
+        ``int P dtau`` [Pa s] at the nodes ``r_j = j dr``.
+    P : ndarray
+        Pressure [Pa] at the nodes at the state's time, last load held.
+    """
+
+    dr: float
+    I: np.ndarray  # noqa: E741 - the paper's and the solver's name
+    P: np.ndarray
+
+
+class FieldSolution(NamedTuple):
+    """One solved instant: the (possibly coarsened) field it belongs to, the
+    nodal pressure [Pa], the approach [m] and the active-set iterations."""
+
+    dr: float
+    I: np.ndarray  # noqa: E741
+    P_old: np.ndarray
+    P: np.ndarray
+    delta0: float
+    iterations: int
+
+
+class FieldGeometry(NamedTuple):
+    """Outputs of a solved field (SI units): approach, semi-axes of the
+    second-moment ellipse, zone area, peak pressure."""
+
+    delta0: float
+    a: float
+    b: float
+    contact_area: float
+    p_max: float
+
+
+class HistoryField:
+    """The reduced (elliptic-radius) thin-layer model (module docstring).
+
+    Parameters
+    ----------
+    const : DerivedConstants
+        Derived constants of the contact (``s``, ``m``, ``chi``, ``C``,
+        ``delta_coef``).
+    nodes : int
+        Number N of radial nodes (even, :data:`MIN_NODES` to :data:`MAX_NODES`).
+    """
+
+    __slots__ = ("const", "nodes", "kappa", "omega", "k_plus", "k_minus", "j2", "_diag")
+
+    def __init__(self, const: DerivedConstants, nodes: int = DEFAULT_NODES):
+        if not (isinstance(nodes, int) and MIN_NODES <= nodes <= MAX_NODES and nodes % 2 == 0):
+            raise ValueError(f"history_nodes = {nodes!r}: must be an even integer from {MIN_NODES} to {MAX_NODES}")
+        self.const = const
+        self.nodes = nodes
+        s = const.s
+        self.kappa = 0.5 * (1.0 + 1.0 / (s * s))
+        j = np.arange(nodes, dtype=float)
+        self.omega = np.where(j == 0.0, 0.125, j)
+        self.k_plus = j + 0.5  # (r_j + dr/2)/dr
+        self.k_minus = np.maximum(j - 0.5, 0.0)  # (r_j - dr/2)/dr
+        self.j2 = j * j
+        self._diag = self.k_plus + self.k_minus
+
+    # -- state ----------------------------------------------------------------
+    def empty(self) -> FieldState:
+        """The history-free field (no grid yet)."""
+        z = np.zeros(self.nodes)
+        return FieldState(0.0, z, z.copy())
+
+    def initial_spacing(self, KF: float) -> float:
+        """Node spacing [m] laid at the first positive ``K F`` [N]: the
+        closed-form zone ``a = (K F / C)^(1/6)`` (eq. (2.7Phb)) over N/2 nodes."""
+        # cube roots apart: K F / C underflows to 0 for the smallest loads
+        a = math.cbrt(math.sqrt(KF)) / math.cbrt(math.sqrt(self.const.C))
+        return 2.0 * a / self.nodes
+
+    def coarsened(self, dr: float, I: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:  # noqa: E741
+        """Drop every other node: spacing ``2 dr``, nodal values kept exactly."""
+        half = self.nodes // 2
+        I2 = np.zeros(self.nodes)
+        P2 = np.zeros(self.nodes)
+        I2[:half] = I[::2]
+        P2[:half] = P[::2]
+        return 2.0 * dr, I2, P2
+
+    # -- operators --------------------------------------------------------------
+    def _K(self, u: np.ndarray) -> np.ndarray:
+        """``K u`` (symmetric tridiagonal, ``u_N = 0``)."""
+        Ku = self._diag * u
+        Ku[:-1] -= self.k_plus[:-1] * u[1:]
+        Ku[1:] -= self.k_minus[1:] * u[:-1]
+        return Ku
+
+    def neg_laplacian(self, f: np.ndarray, dr: float) -> np.ndarray:
+        """``-kappa (1/r)(r f')'`` at the nodes [unit of f / m2]."""
+        return self.kappa * self._K(f) / (dr * dr * self.omega)
+
+    # -- one instant --------------------------------------------------------------
+    def solve(self, state: FieldState, F: float, dt: float) -> FieldSolution:
+        """The field at the end of a sub-step of length ``dt`` [s] >= 0 with load
+        ``F`` [N] > 0 there (``dt = 0``: a load applied now, ``I`` fixed).
+
+        The trapezoidal rule makes it one obstacle problem for ``u = P/m``
+        (module docstring); the grid is laid or coarsened as needed.
+
+        Raises
+        ------
+        FieldError
+            if the active set does not converge in :data:`MAX_ITERATIONS`.
+        """
+        dr, I, P_old = state  # noqa: E741
+        if dr == 0.0:
+            dr = self.initial_spacing(F)
+        while True:
+            P, delta0, its = self._lcp(F, dt, dr, I, P_old)
+            on = np.flatnonzero(P > 0.0)
+            if on.size == 0 or on[-1] < self.nodes - COARSEN_MARGIN:
+                return FieldSolution(dr, I, P_old, P, delta0, its)
+            dr, I, P_old = self.coarsened(dr, I, P_old)  # noqa: E741
+
+    def _lcp(
+        self,
+        F: float,
+        dt: float,
+        dr: float,
+        I: np.ndarray,  # noqa: E741
+        P_old: np.ndarray,
+    ) -> tuple[np.ndarray, float, int]:
+        const = self.const
+        m, chi = const.m, const.chi
+        n = self.nodes
+        cc = 1.0 + 0.5 * chi * dt
+        q = chi * (I + (0.5 * dt) * P_old)
+        base = 2.0 * const.delta_coef * dr * dr * self.j2 + self.neg_laplacian(q / m, dr)
+        target = F / (2.0 * math.pi * const.s * m * dr * dr)  # sum omega u
+        ck = cc * self.kappa
+        diag = ck * self._diag
+        upper = -ck * self.k_plus[:-1]
+        lower = -ck * self.k_minus[1:]
+        S = P_old > 0.0
+        if not S.any():  # no contact to start from: the elastic closed-form zone, eq. (2.7Phb)
+            S = dr * dr * self.j2 < math.cbrt(F / const.C)
+            S[0] = True
+        rhs = np.empty((n, 2), order="F")
+        seen: set[bytes] = set()
+        limit = MAX_ITERATIONS + 2 * n
+        for it in range(1, limit + 1):
+            # rows off S: u_j = 0 (identity); couplings to nodes off S dropped.  A diagonally
+            # dominant M-matrix (row pivots tie in exact arithmetic, rounding decides: the
+            # native port replicates LAPACK's pivoting)
+            link = S[:-1] & S[1:]
+            rhs[:, 0] = np.where(S, dr * dr * self.omega, 0.0)
+            rhs[:, 1] = rhs[:, 0] * base
+            W = dgtsv(np.where(link, lower, 0.0), np.where(S, diag, 1.0), np.where(link, upper, 0.0), rhs)[3]
+            s1 = float(self.omega @ W[:, 0])
+            s2 = float(self.omega @ W[:, 1])
+            delta0 = (target + s2) / s1
+            u = delta0 * W[:, 0] - W[:, 1]
+            u[~S] = 0.0
+            lam = cc * self.neg_laplacian(u, dr) + base - delta0
+            umax = max(float(u.max()), 1e-300)
+            lscale = max(float(np.abs(base - delta0).max()), 1e-300)
+            S_new = (S & (u > -_SET_RTOL * umax)) | (~S & (lam < -_SET_RTOL * lscale))
+            if np.array_equal(S_new, S):
+                return m * np.maximum(u, 0.0), float(delta0), it
+            key = S_new.tobytes()
+            if key in seen:  # cycling: keep the strictly positive part
+                S_new = S & (u > 0.0)
+            seen.add(key)
+            S = S_new
+            if not S.any():
+                S[:] = True
+        raise FieldError(f"history field: active set not converged in {limit} iterations (F = {F!r} N)")
+
+    # -- outputs ------------------------------------------------------------------------
+    def geometry(self, dr: float, P: np.ndarray, delta0: float) -> FieldGeometry:
+        """Outputs of a solved field (module docstring, "Geometry")."""
+        s = self.const.s
+        on = P > 0.0
+        if not on.any():
+            return FieldGeometry(delta0, 0.0, 0.0, 0.0, 0.0)
+        edges = np.flatnonzero(np.diff(on.astype(np.int8)))  # last node before each change
+        firsts = [0] if on[0] else []
+        firsts += [int(e) + 1 for e in edges if not on[e]]
+        lasts = [int(e) for e in edges if on[e]]
+        if on[-1]:
+            lasts.append(on.size - 1)
+        m2 = 0.0
+        m4 = 0.0
+        for j, k in zip(firsts, lasts, strict=True):
+            r_out = dr * _ring_end(P, k, -1, k - j + 1)
+            r_in = 0.0 if j == 0 else dr * min(max(_ring_end(P, j, +1, k - j + 1), 0.0), float(j))
+            m2 += r_out * r_out - r_in * r_in
+            m4 += r_out**4 - r_in**4
+        a = math.sqrt(m4 / m2)
+        return FieldGeometry(delta0, a, s * a, math.pi * s * m2, _peak(P))
+
+
+def _ring_end(P: np.ndarray, k: int, inward: int, length: int) -> float:
+    """End of a ring of contact nodes, in node units from the ring's last node
+    k (``inward = -1``: an outer end, the ring lies below k; ``+1``: an inner
+    end).  Near the end ``P ~ (r_end - r)^2`` (the pressure vanishes with its
+    slope, eq. (1.12)), so ``sqrt(P)`` is smooth through it: the quadratic
+    through ``sqrt(P)`` at the three nodes before the last (whose relative
+    error is the smallest) is continued to its root, kept within 1.5 cells
+    beyond k (the discrete zone ends a node short of the true end when that
+    lies less than half a cell beyond a node: the estimate is not bounded by
+    the next node).  Rings of fewer than four nodes: the vertex of the parabola
+    through P at the last two nodes and the first one outside."""
+    step = -inward
+    if length >= 4:
+        y0 = math.sqrt(float(P[k - 3 * step]))
+        y1 = math.sqrt(float(P[k - 2 * step]))
+        y2 = math.sqrt(float(P[k - step]))
+        # y(x) = y2 + x (y2 - y1) + x (x + 1)/2 d2, x in cells beyond node k - step
+        d2 = y2 - 2.0 * y1 + y0
+        A = 0.5 * d2
+        B = (y2 - y1) + 0.5 * d2
+        x = math.nan
+        if abs(A) <= 1e-12 * abs(B):
+            x = -y2 / B if B != 0.0 else math.nan
+        else:
+            disc = B * B - 4.0 * A * y2
+            if disc >= 0.0:
+                q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+                x1, x2 = q / A, (y2 / q if q != 0.0 else math.nan)
+                x = x1 if abs(x1 - 1.5) <= abs(x2 - 1.5) or x2 != x2 else x2
+        if x == x:  # not NaN
+            return k + step * (min(max(x, 1.0), 2.5) - 1.0)
+    if length >= 2:
+        f0, f1 = float(P[k - step]), float(P[k])
+        den = f0 - 2.0 * f1
+        if den > 0.0:
+            return k + step * min(max(0.5 * f0 / den, 0.0), 1.0)
+    return k + 0.5 * step
+
+
+def _peak(P: np.ndarray) -> float:
+    """Largest nodal pressure [Pa], refined by the vertex of the parabola
+    through the largest node and its neighbours (P is even in r at r = 0)."""
+    j = int(np.argmax(P))
+    f1 = float(P[j])
+    f0 = float(P[j - 1]) if j > 0 else float(P[1])
+    if j + 1 >= P.size:
+        return f1
+    f2 = float(P[j + 1])
+    den = f0 - 2.0 * f1 + f2
+    if den < 0.0:
+        return f1 - (f2 - f0) ** 2 / (8.0 * den)
+    return f1
