@@ -206,6 +206,40 @@ def test_held_decrease_is_unloading(instance, fmu, rate):
         fresh.free()
 
 
+@pytest.mark.parametrize(("fall", "flagged"), [(1e-3, True), (1e-6, True), (1e-10, True), (1e-13, False)])
+def test_validity_tolerance_in_closed_form_only_mode(instance, fmu, fall, flagged):
+    """A fall of K F = F + chi int F (eq. (8.6)) below its largest value by a relative amount
+    above the rounding tolerance 1e-12 is flagged; the largest value is the one at the end of
+    the held step (K F grows within it), computed here from the loads."""
+    md, _ = unpacked(str(fmu))
+    chi = constants(parameters_from_md(md, {}))["chi"]
+    instance.initialize({"closed_form_only": True})
+    run_held(instance, [0.0], [800.0], 50.0)
+    KF_max = 800.0 + chi * 800.0 * 50.0
+    F_new = KF_max * (1.0 - fall) - chi * 800.0 * 50.0
+    instance.set_load(F_new)
+    out = instance.outputs()
+    assert out["valid"] is not flagged and out["unloading"] is flagged, (fall, out)
+    instance.do_step(50.0, 10.0)
+    assert instance.get("valid") is not flagged
+    assert len(instance.messages_with(WARNING)) == int(flagged)
+
+
+def test_non_finite_load_with_stop_when_invalid_is_refused_as_not_finite(instance, fmu_kind):
+    """stop_when_invalid = true and a NaN load after a history: the refusal names the load as not
+    finite, not as leaving validity."""
+    instance.initialize({"stop_when_invalid": True, "closed_form_only": True})
+    run_held(instance, [0.0], [1000.0], 10.0)
+    saved = instance.slave.getFMUstate()
+    with pytest.raises(FMICallException):
+        instance.set_load(math.nan)
+        instance.do_step(10.0, 10.0)
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and "not finite" in errors[0] and "stop_when_invalid" not in errors[0], errors
+    assert mentions(errors[0], "F", math.nan), errors
+    instance.recover(saved, fmu_kind)
+
+
 def _read_all(instance: FmuInstance) -> tuple[dict[str, float], dict[str, int]]:
     """Every variable's value, or the status of the refused read."""
     values, refused = {}, {}

@@ -115,3 +115,52 @@ def test_communication_point_must_continue_the_last_step(instance, t):
     else:
         assert _names_value(errors[0], "currentCommunicationPoint", t) and "expected 10.0 s" in errors[0], errors
     assert instance.get("F_int") == F_int == 8000.0
+
+
+def test_fmu_state_of_the_earlier_format_refused_by_name(python_fmu):
+    """A state written by the earlier pythonfmu FMU (format 1: no history field) is refused with a
+    message naming both formats, and the instance keeps its own state."""
+    inst = FmuInstance(str(python_fmu))
+    try:
+        inst.initialize({})
+        inst.set_load(800.0)
+        inst.do_step(0.0, 10.0)
+        state = inst.slave.getFMUstate()
+        decoded = json.loads(bytes(inst.slave.serializeFMUstate(state)).decode("utf-8"))
+        inst.slave.freeFMUstate(state)
+        decoded["format"] = "CartilageContact/fmu-state/1"
+        for key in ("field", "field_load", "field_delta0", "has_unloaded", "KF_max"):
+            del decoded["history"][key]
+        decoded["history"]["KF_applied"] = 800.0
+        old = inst.slave.deSerializeFMUstate(json.dumps(decoded).encode("utf-8"))
+        with pytest.raises(FMICallException):
+            inst.slave.setFMUstate(old)
+        inst.slave.freeFMUstate(old)
+        errors = inst.messages_with(ERROR)
+        assert errors and "CartilageContact/fmu-state/1" in errors[-1] and "fmu-state/2" in errors[-1], errors
+        assert inst.get("F_int") == 8000.0, "a refused state must leave the instance as it was"
+    finally:
+        inst.free()
+
+
+def test_fmu_state_with_a_negative_history_field_refused(python_fmu):
+    """The history field of a serialized state must be finite and non-negative (int P and P)."""
+    inst = FmuInstance(str(python_fmu))
+    try:
+        inst.initialize({})
+        for t, F in ((0.0, 800.0), (10.0, 300.0)):
+            inst.set_load(F)
+            inst.do_step(t, 10.0)
+        state = inst.slave.getFMUstate()
+        decoded = json.loads(bytes(inst.slave.serializeFMUstate(state)).decode("utf-8"))
+        inst.slave.freeFMUstate(state)
+        decoded["history"]["field"]["I"][3] = -1.0
+        bad = inst.slave.deSerializeFMUstate(json.dumps(decoded).encode("utf-8"))
+        with pytest.raises(FMICallException):
+            inst.slave.setFMUstate(bad)
+        inst.slave.freeFMUstate(bad)
+        errors = inst.messages_with(ERROR)
+        assert errors and "history field I" in errors[-1], errors
+        assert inst.get("unloading") is True and inst.get("F_int") == 11000.0
+    finally:
+        inst.free()
