@@ -34,7 +34,7 @@ def _preset(name: str) -> dict[str, float]:
 
 def _closed_form(d: dict[str, float], F: float, t: np.ndarray) -> dict[str, np.ndarray]:
     """a, b, delta0 and the centre pressure for a step load F [N] held from t = 0, from the paper:
-    m (eq. 1.10), chi = m (h1 k1 + h2 k2) (DESIGN.md), s (eq. 3.9), a^6 = K F / C (eq. 2.7Phb),
+    m (eq. 1.10), chi = m (h1 k1 + h2 k2) (corrected eq. 1.10), s (eq. 3.9), a^6 = K F / C (eq. 2.7Phb),
     delta0 (eq. 2.3Ph), p0 (eq. 3.11), P(0, t) = p0 - chi int p0 exp(-chi (t - tau)) (eq. 8.13)."""
     m = 1.0 / (d["body1.h"] ** 3 / (3 * d["body1.mu_s"]) + d["body2.h"] ** 3 / (3 * d["body2.mu_s"]))
     chi = m * (d["body1.h"] * d["body1.k"] + d["body2.h"] * d["body2.k"])

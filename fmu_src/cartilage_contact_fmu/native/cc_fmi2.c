@@ -2,7 +2,7 @@
  * FMI 2.0 co-simulation interface of the native CartilageContact FMU
  * (model identifier CartilageContactNative).
  *
- * Semantics (DESIGN.md section 3, as the pythonfmu FMU): direct feedthrough
+ * Semantics (the README's "Semantics", as the pythonfmu FMU): direct feedthrough
  * of F; fmi2DoStep holds F on [t, t + h) unless a first-order input
  * derivative was set after F (fmi2SetRealInputDerivatives), in which case
  * F(t + tau) = F + dF/dt tau is integrated exactly and F becomes F + dF/dt h.
