@@ -135,8 +135,16 @@ def test_closed_form_exact_until_the_zone_shrinks_and_again_at_the_maximum(pname
     geo = ch.field.geometry(sol.dr, sol.P, sol.delta0)
     assert_allclose(geo.delta0, cf.delta0, rtol=2e-4, err_msg="field delta0 at K F = max")
     assert_allclose(geo.a, cf.a, rtol=5e-3, err_msg="field a at K F = max")
-    # the pressure keeps the episode's memory: p_max from the field, not the closed form's
-    assert_allclose(out.p_max, geo.p_max, rtol=1e-12, err_msg="p_max from the field")
+    # the pressure keeps the episode's memory: p_max = max of K P - chi I, K P the loading
+    # solution p0 (1 - r^2/a^2)^2 of the closed form (eqs. (8.12), (3.11)) at the nodes
+    field = ch.state.field
+    r = np.arange(field.I.size) * field.dr
+    KP = _closed(const, cf.KF)["p0"] * np.maximum(1.0 - (r / cf.a) ** 2, 0.0) ** 2
+    P = KP - const.chi * field.I
+    assert_allclose(out.p_max, P.max(), rtol=1e-4, err_msg="p_max = max(K P - chi I)")
+    assert_allclose(out.p_max, geo.p_max, rtol=1e-3, err_msg="p_max against the obstacle problem at K F = max")
+    # 3/chi after the drop the memory has decayed (like exp(-chi t)) to below 1e-3 of p_max
+    assert_allclose(out.p_max, lh.outputs(700.0).p_max, rtol=1e-3, err_msg="memory of the episode decayed")
 
 
 def test_growth_beyond_the_first_grid_is_followed_not_clipped():

@@ -317,7 +317,9 @@ def test_odd_cases_run_clean_under_address_and_undefined_behaviour_sanitizers(fm
     assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
     # status, outputs finite: refused where the step leaves the floating-point range, else finite
     # (the same with the history field: no validity warnings, so the second case's tension warning
-    # in its second step counts as worse; the subnormal ramp lays its grid from cube roots taken
-    # apart, K F / C underflowing; then unloading, state and derivatives clean)
-    expected = ["1 1", "3 1", "3 1", "0 1", "1 1", "0 1", "3 1", "3 1", "0 1", "3 1", "1 1"]
+    # in its second step counts as worse; the first case's second step, K F ~ 1e273 N, overflows
+    # the history field (refused, where the closed form still had a warning); the subnormal ramp
+    # lays its grid from cube roots taken apart, K F / C underflowing; then unloading, state and
+    # derivatives clean)
+    expected = ["1 1", "3 1", "3 1", "0 1", "1 1", "3 1", "3 1", "3 1", "0 1", "3 1", "1 1"]
     assert result.stdout.split("\n")[: len(expected)] == expected, result.stdout

@@ -20,7 +20,15 @@ Which one answers (the README's "Unloading"):
 * ``K F`` back at ``KF_max`` after an episode: ``a``, ``b``, ``delta0`` and
   the area are the closed form's again (``K P`` is then the loading solution
   for the current ``K F``), the pressure keeps the episode's memory:
-  ``p_max`` from the history field.
+  ``p_max`` from the history field, ``P = K P - chi I``.
+
+While ``K F`` is at ``KF_max`` (loading, or reloading past an episode) the
+field needs no obstacle problem: ``K P`` is the closed form's loading solution
+at the nodes (:meth:`HistoryField.loading`), and ``I`` follows per node from
+``dI/dt = P = K P - chi I`` by the trapezoidal rule.  So the history the field
+holds when the zone first shrinks is the one the closed form implies (to the
+time step's error, no spatial one); the obstacle problem is solved only while
+the zone lies inside its largest extent.
 
 With ``closed_form_only`` the history field is not run: the closed form
 continued, ``valid`` false once ``K F`` fell below ``KF_max``.  With ``chi = 0``
@@ -33,6 +41,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from .history_field import (
     DEFAULT_NODES,
     EXPLICIT_CHI_H,
@@ -41,6 +51,7 @@ from .history_field import (
     FieldSolution,
     FieldState,
     HistoryField,
+    peak_pressure,
 )
 from .load_history import VALIDITY_RTOL, ContactOutputs, HistoryState, LoadHistory
 from .parameters import DerivedConstants
@@ -151,11 +162,14 @@ class ContactHistory:
         has_unloaded = self.state.has_unloaded or cf.unloading
         if load == 0.0 or not has_unloaded:
             return cf._replace(valid=True)
-        sol = self._field_now(load)
-        geo = self.field.geometry(sol.dr, sol.P, sol.delta0)
         if cf.unloading:
+            sol = self._field_now(load)
+            geo = self.field.geometry(sol.dr, sol.P, sol.delta0)
             return ContactOutputs(geo.a, geo.b, geo.delta0, geo.p_max, geo.contact_area, True, cf.KF, True)
-        return cf._replace(p_max=geo.p_max, valid=True)
+        field = self.state.field
+        _, I, _, KP = self.field.loading(field.dr, field.I, field.P, cf.KF)  # noqa: E741
+        P = np.maximum(KP - self.const.chi * I, 0.0)
+        return cf._replace(p_max=peak_pressure(P), valid=True)
 
     # -- time stepping ------------------------------------------------------------------
     def step(self, F: float, h: float) -> ContactState:
@@ -174,11 +188,46 @@ class ContactHistory:
         has_unloaded = st.has_unloaded or shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL)
         field, field_load, field_delta0 = st.field, st.field_load, st.field_delta0
         if self.field is not None:
-            field, field_load, field_delta0 = self._advance_field(F0, dFdt, h)
+            if shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL):
+                field, field_load, field_delta0 = self._advance_field(F0, dFdt, h)
+            else:  # K F at its largest value throughout the step
+                field, field_load, field_delta0 = self._advance_loading(F0, dFdt, h)
+            if not (math.isfinite(float(field.I.max())) and math.isfinite(field_delta0)):
+                raise ValueError(
+                    f"load F0 = {F0!r} N (dF/dt = {dFdt!r} N/s) over h = {h!r} s overflows the history field "
+                    f"(K F = {closed.KF_end!r} N)"
+                )
         self.closed.state = closed
         self.state = ContactState(closed, field, field_load, field_delta0, has_unloaded)
         self._applied = None
         return self.state
+
+    def _advance_loading(self, F0: float, dFdt: float, h: float) -> tuple[FieldState, float, float]:
+        """The field over a step with ``K F`` at its largest value throughout (class
+        docstring): per node ``I_k = (I_{k-1} + dt/2 (P_{k-1} + K P_k)) / (1 + chi dt/2)``,
+        ``P_k = K P_k - chi I_k``, sub-steps as :meth:`_advance_field`.  ``P_k >= 0``
+        since ``K P`` does not decrease (a clip guards rounding).  The pressure kept
+        is not an obstacle-problem solution: ``field_load = -1``."""
+        st = self.state
+        chi = self.const.chi
+        field = self.field
+        F_int = st.closed.F_int
+        dr, I, P = st.field  # noqa: E741
+        load0 = F0 if F0 > 0.0 else 0.0
+        dr, I, P, KP = field.loading(dr, I, P, load0 + chi * F_int)  # noqa: E741
+        P = np.maximum(KP - chi * I, 0.0)
+        n_sub = min(MAX_SUBSTEPS, max(1, math.ceil(chi * h / MAX_CHI_DT)))
+        dt = h / n_sub
+        KF = load0 + chi * F_int
+        for k in range(1, n_sub + 1):
+            tau = h if k == n_sub else k * dt
+            F_k = F0 + dFdt * tau
+            KF = (F_k if F_k > 0.0 else 0.0) + chi * (F_int + _positive_integral(F0, dFdt, tau))
+            dr, I, P, KP = field.loading(dr, I, P, KF)  # noqa: E741
+            I = (I + (0.5 * dt) * (P + KP)) / (1.0 + 0.5 * chi * dt)  # noqa: E741
+            P = np.maximum(KP - chi * I, 0.0)
+        a2 = math.cbrt(KF) / math.cbrt(self.const.C) if KF > 0.0 else 0.0
+        return FieldState(dr, I, P), -1.0, self.const.delta_coef * a2
 
     def _advance_field(self, F0: float, dFdt: float, h: float) -> tuple[FieldState, float, float]:
         """The field over one step: the load applied at the start (dt = 0),
@@ -218,3 +267,16 @@ class ContactHistory:
                 P = P * 0.0
                 delta0 = 0.0
         return FieldState(dr, I, P), load, delta0
+
+
+def _positive_integral(F0: float, dFdt: float, tau: float) -> float:
+    """``int_0^tau max(F0 + dFdt s, 0) ds`` [N s] (tension counts as no load)."""
+    if dFdt == 0.0:
+        return F0 * tau if F0 > 0.0 else 0.0
+    F1 = F0 + dFdt * tau
+    if F0 >= 0.0 and F1 >= 0.0:
+        return 0.5 * (F0 + F1) * tau
+    if F0 <= 0.0 and F1 <= 0.0:
+        return 0.0
+    s0 = -F0 / dFdt  # the zero crossing
+    return 0.5 * F1 * (tau - s0) if F1 > 0.0 else 0.5 * F0 * s0

@@ -76,6 +76,7 @@ __all__ = [
     "FieldState",
     "FieldSolution",
     "HistoryField",
+    "peak_pressure",
 ]
 
 #: Default number of radial nodes N.
@@ -190,6 +191,28 @@ class HistoryField:
         P2[:half] = P[::2]
         return 2.0 * dr, I2, P2
 
+    def loading(
+        self,
+        dr: float,
+        I: np.ndarray,  # noqa: E741
+        P: np.ndarray,
+        KF: float,
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``K P = P + chi I`` while the zone is at its largest extent so far: the
+        loading solution ``p0_coef (a^2 - r^2)_+^2`` at the nodes [Pa] (eqs. (8.12),
+        (3.11); ``a^6 = K F / C``, eq. (2.7Phb)) for ``K F`` [N] >= 0, no obstacle
+        problem to solve.  Returns ``(dr, I, P, K P)``, the grid laid or coarsened
+        (``I``, ``P`` with it) as :meth:`solve` does."""
+        if KF <= 0.0:
+            return dr, I, P, np.zeros(self.nodes)
+        if dr == 0.0:
+            dr = self.initial_spacing(KF)
+        a = math.cbrt(math.sqrt(KF)) / math.cbrt(math.sqrt(self.const.C))
+        while a > (self.nodes - COARSEN_MARGIN) * dr:
+            dr, I, P = self.coarsened(dr, I, P)  # noqa: E741
+        gap = np.maximum(a * a - dr * dr * self.j2, 0.0)
+        return dr, I, P, self.const.p0_coef * (gap * gap)
+
     # -- operators --------------------------------------------------------------
     def _K(self, u: np.ndarray) -> np.ndarray:
         """``K u`` (symmetric tridiagonal, ``u_N = 0``)."""
@@ -300,7 +323,7 @@ class HistoryField:
             m2 += r_out * r_out - r_in * r_in
             m4 += r_out**4 - r_in**4
         a = math.sqrt(m4 / m2)
-        return FieldGeometry(delta0, a, s * a, math.pi * s * m2, _peak(P))
+        return FieldGeometry(delta0, a, s * a, math.pi * s * m2, peak_pressure(P))
 
 
 def _ring_end(P: np.ndarray, k: int, inward: int, length: int) -> float:
@@ -342,9 +365,10 @@ def _ring_end(P: np.ndarray, k: int, inward: int, length: int) -> float:
     return k + 0.5 * step
 
 
-def _peak(P: np.ndarray) -> float:
-    """Largest nodal pressure [Pa], refined by the vertex of the parabola
-    through the largest node and its neighbours (P is even in r at r = 0)."""
+def peak_pressure(P: np.ndarray) -> float:
+    """``p_max`` [Pa]: the largest nodal pressure ``P`` [Pa], refined by the
+    vertex of the parabola through the largest node and its neighbours (P is
+    even in r at r = 0)."""
     j = int(np.argmax(P))
     f1 = float(P[j])
     f0 = float(P[j - 1]) if j > 0 else float(P[1])
@@ -353,5 +377,5 @@ def _peak(P: np.ndarray) -> float:
     f2 = float(P[j + 1])
     den = f0 - 2.0 * f1 + f2
     if den < 0.0:
-        return f1 - (f2 - f0) ** 2 / (8.0 * den)
+        return f1 - (f2 - f0) * (f2 - f0) / (8.0 * den)
     return f1

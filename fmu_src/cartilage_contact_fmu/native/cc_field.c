@@ -337,6 +337,42 @@ int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, doub
     }
 }
 
+/* HistoryField.loading: K P = p0_coef (a^2 - r^2)_+^2 at the nodes for K F >= 0 while the zone is at
+ * its largest extent (eqs. 8.12, 3.11, 2.7Phb), the grid laid (*dr == 0) or coarsened (I, P in
+ * place) as cc_field_solve does; KP receives K P. */
+static void loading_KP(const cc_field *f, const cc_constants *c, double *dr_io, double *I, double *P, double KF,
+                       double *KP) {
+    const int n = f->n;
+    double dr = *dr_io, a;
+    int j;
+    if (!(KF > 0.0)) {
+        for (j = 0; j < n; j++) KP[j] = 0.0;
+        return;
+    }
+    if (dr == 0.0) dr = 2.0 * (cbrt(sqrt(KF)) / cbrt(sqrt(c->C))) / n;
+    a = cbrt(sqrt(KF)) / cbrt(sqrt(c->C));
+    while (a > (n - CC_FIELD_COARSEN_MARGIN) * dr) {
+        coarsen(I, n);
+        coarsen(P, n);
+        dr = 2.0 * dr;
+    }
+    for (j = 0; j < n; j++) {
+        const double g = a * a - dr * dr * j2(j);
+        const double gap = g > 0.0 ? g : 0.0;
+        KP[j] = c->p0_coef * (gap * gap);
+    }
+    *dr_io = dr;
+}
+
+/* P = max(K P - chi I, 0) */
+static void loading_P(int n, double chi, const double *KP, const double *I, double *P) {
+    int j;
+    for (j = 0; j < n; j++) {
+        const double v = KP[j] - chi * I[j];
+        P[j] = v > 0.0 ? v : 0.0;
+    }
+}
+
 /* ------------------------------------------------------------------------ */
 /* Outputs of a solved field (HistoryField.geometry, _ring_end, _peak)         */
 /* ------------------------------------------------------------------------ */
@@ -388,7 +424,7 @@ static double peak(const double *P, int n) {
     if (j + 1 >= n) return f1;
     f2 = P[j + 1];
     den = f0 - 2.0 * f1 + f2;
-    if (den < 0.0) return f1 - pow(f2 - f0, 2.0) / (8.0 * den);
+    if (den < 0.0) return f1 - (f2 - f0) * (f2 - f0) / (8.0 * den);
     return f1;
 }
 
@@ -473,6 +509,17 @@ int cc_contact_outputs(cc_field *f, const cc_constants *c, const cc_history *his
     if (!closed_form_only) out->valid = 1; /* chi = 0 without the field: the closed form is exact */
     if (!fs || fs->nodes == 0) return CC_FIELD_OK;
     if (load == 0.0 || !(fs->has_unloaded || out->unloading)) return CC_FIELD_OK;
+    if (!out->unloading) { /* K F back at its largest value: p_max = max(K P - chi I), work arrays as scratch */
+        const int n = f->n;
+        double *Ic = f->base, *Pc = f->u, *KP = f->b0;
+        double d = fs->dr;
+        memcpy(Ic, I, (size_t)n * sizeof(double));
+        memcpy(Pc, P, (size_t)n * sizeof(double));
+        loading_KP(f, c, &d, Ic, Pc, out->KF, KP);
+        loading_P(n, c->chi, KP, Ic, Pc);
+        out->p_max = peak(Pc, n);
+        return CC_FIELD_OK;
+    }
     rc = field_now(f, c, fs, I, P, load, &dr, &Is, &Ps, &delta0);
     if (rc) return rc;
     cc_field_geometry(f, c, dr, Ps, delta0, &geo);
@@ -490,6 +537,47 @@ int cc_field_substeps(double chi, double h) {
     const double x = ceil(chi * h / CC_FIELD_MAX_CHI_DT);
     if (!(x >= 1.0)) return 1; /* also NaN */
     return x < CC_FIELD_MAX_SUBSTEPS ? (int)x : CC_FIELD_MAX_SUBSTEPS;
+}
+
+/* int_0^tau max(F0 + dFdt s, 0) ds (contact_history._positive_integral) */
+static double positive_integral(double F0, double dFdt, double tau) {
+    double F1, s0;
+    if (dFdt == 0.0) return F0 > 0.0 ? F0 * tau : 0.0;
+    F1 = F0 + dFdt * tau;
+    if (F0 >= 0.0 && F1 >= 0.0) return 0.5 * (F0 + F1) * tau;
+    if (F0 <= 0.0 && F1 <= 0.0) return 0.0;
+    s0 = -F0 / dFdt;
+    return F1 > 0.0 ? 0.5 * F1 * (tau - s0) : 0.5 * F0 * s0;
+}
+
+int cc_field_advance_loading(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F_int, double F0,
+                             double dFdt, double h, cc_field_state *fs_next) {
+    const int n = f->n;
+    const double chi = c->chi, load0 = F0 > 0.0 ? F0 : 0.0;
+    double *I = f->I_next, *P = f->P_next, *KP = f->base;
+    double dr = fs->dr, KF = load0 + chi * F_int, dt, a2;
+    int n_sub, k, j;
+    memcpy(I, f->I, (size_t)n * sizeof(double));
+    memcpy(P, f->P, (size_t)n * sizeof(double));
+    loading_KP(f, c, &dr, I, P, KF, KP);
+    loading_P(n, chi, KP, I, P);
+    n_sub = cc_field_substeps(chi, h);
+    dt = h / n_sub;
+    for (k = 1; k <= n_sub; k++) {
+        const double tau = k == n_sub ? h : k * dt;
+        const double F_k = F0 + dFdt * tau;
+        KF = (F_k > 0.0 ? F_k : 0.0) + chi * (F_int + positive_integral(F0, dFdt, tau));
+        loading_KP(f, c, &dr, I, P, KF, KP);
+        for (j = 0; j < n; j++) I[j] = (I[j] + (0.5 * dt) * (P[j] + KP[j])) / (1.0 + 0.5 * chi * dt);
+        loading_P(n, chi, KP, I, P);
+    }
+    a2 = KF > 0.0 ? cbrt(KF) / cbrt(c->C) : 0.0;
+    fs_next->nodes = fs->nodes;
+    fs_next->has_unloaded = fs->has_unloaded;
+    fs_next->dr = dr;
+    fs_next->load = -1.0;
+    fs_next->delta0 = c->delta_coef * a2;
+    return CC_FIELD_OK;
 }
 
 int cc_field_advance(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F0, double dFdt, double h,
@@ -583,10 +671,16 @@ int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_h
     rc = cc_contact_outputs(f, c, hist, fs, f->I, f->P, 0, F, &o0);
     if (rc) return rc;
     if (!(fs->has_unloaded || o0.unloading)) return CC_FIELD_OK;
-    rc = field_now(f, c, fs, f->I, f->P, F, &dr0, &I0, &P0, &delta0); /* the cached solution of o0 */
-    if (rc) return rc;
     rate = fabs(dFdt) / F;
     tau0 = 1e-6 / (c->chi > rate ? c->chi : rate);
+    if (!o0.unloading) { /* K F at its largest value: p_max = max(K P - chi I), advanced by tau0 */
+        rc = cc_field_advance_loading(f, c, fs, hist->F_int, F, dFdt, tau0, &fs1);
+        if (rc) return rc;
+        dout->p_max = (peak(f->P_next, f->n) - o0.p_max) / tau0;
+        return CC_FIELD_OK;
+    }
+    rc = field_now(f, c, fs, f->I, f->P, F, &dr0, &I0, &P0, &delta0); /* the cached solution of o0 */
+    if (rc) return rc;
     for (k = 0, tau = tau0;; k++, tau *= 0.5) {
         rc = cc_field_advance(f, c, fs, F, dFdt, tau, &fs1);
         if (rc) return rc;

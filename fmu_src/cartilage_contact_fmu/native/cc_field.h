@@ -108,6 +108,13 @@ int cc_contact_outputs(cc_field *f, const cc_constants *c, const cc_history *his
 int cc_field_advance(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F0, double dFdt, double h,
                      cc_field_state *fs_next);
 
+/* ContactHistory._advance_loading: the field over a step with K F at its largest value throughout
+ * (no obstacle problem: K P is the loading solution at the nodes, I_k = (I_{k-1} + dt/2 (P_{k-1} +
+ * K P_k)) / (1 + chi dt/2), P_k = max(K P_k - chi I_k, 0)); F_int is int F at the step's start.
+ * Into (fs_next, f->I_next, f->P_next), fs_next->load = -1.  Returns CC_FIELD_OK. */
+int cc_field_advance_loading(cc_field *f, const cc_constants *c, const cc_field_state *fs, double F_int, double F0,
+                             double dFdt, double h, cc_field_state *fs_next);
+
 /* First time derivatives of a, b, delta0, p_max, contact_area with load F and dF/dt applied now.
  * Where the closed form answers: exact (cc_output_derivatives).  Where the field answers (a, b,
  * delta0, contact_area while unloading, p_max once the zone has shrunk): a forward difference

@@ -1105,7 +1105,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     has_unloaded = d->fs.has_unloaded || shrinks_now || next.KF_end < next.KF_max * (1.0 - CC_VALIDITY_RTOL);
     fs_next = d->fs;
     if (d->fs.nodes > 0) {
-        const int rc = cc_field_advance(&inst->field, &d->c, &d->fs, d->F, d->dFdt, h, &fs_next);
+        /* K F at its largest value throughout the step: no obstacle problem (ContactHistory._advance) */
+        const int loading = !(shrinks_now || next.KF_end < next.KF_max * (1.0 - CC_VALIDITY_RTOL));
+        const int rc = loading ? cc_field_advance_loading(&inst->field, &d->c, &d->fs, d->hist.F_int, d->F, d->dFdt, h,
+                                                          &fs_next)
+                               : cc_field_advance(&inst->field, &d->c, &d->fs, d->F, d->dFdt, h, &fs_next);
         int j, finite = rc == CC_FIELD_OK && isfinite(fs_next.delta0);
         if (rc) {
             char msg[400];
