@@ -8,7 +8,10 @@ outputs and ``fmi2GetBoolean`` of ``valid``, called through fmpy's
 FMU (built here into a temporary folder) with the same inputs and outputs
 (one Real input; six Real and one Boolean output; ``do_step`` does nothing),
 which measures what pythonfmu and fmpy cost by themselves.  Prints
-microseconds per step (best of R repeats) and the ratio.
+microseconds per step (best of R repeats) and the ratio, for the closed form
+alone (``closed_form_only = true``: the target ratio <= 2) and for the default
+mode, where the history field runs beside the closed form from the first load
+on (one vector update of ``history_nodes`` values per step while the zone grows).
 """
 
 from __future__ import annotations
@@ -69,8 +72,9 @@ def build_empty_fmu(outdir: Path) -> Path:
         sys.path[:] = saved
 
 
-def time_steps(fmu: Path, loads: np.ndarray, repeat: int) -> float:
-    """Best time per step [s] over ``repeat`` runs of ``len(loads)`` steps."""
+def time_steps(fmu: Path, loads: np.ndarray, repeat: int, booleans: dict[str, bool] | None = None) -> float:
+    """Best time per step [s] over ``repeat`` runs of ``len(loads)`` steps, with the
+    Boolean parameters ``booleans`` set."""
     md = read_model_description(str(fmu))
     folder = extract(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -85,6 +89,8 @@ def time_steps(fmu: Path, loads: np.ndarray, repeat: int) -> float:
         slave.instantiate()
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
+        for name, value in (booleans or {}).items():
+            slave.setBoolean([vr[name]], [value])
         slave.exitInitializationMode()
         set_real, do_step, get_real, get_boolean = slave.setReal, slave.doStep, slave.getReal, slave.getBoolean
         t = 0.0
@@ -115,14 +121,17 @@ def main(argv: list[str] | None = None) -> int:
         (tmp / "empty").mkdir()
         empty = build_empty_fmu(tmp / "empty")
         # alternate, so that both see the same machine load; keep the best run of each
-        t_contact = t_empty = np.inf
+        t_closed = t_default = t_empty = np.inf
         for _ in range(args.repeat):
-            t_contact = min(t_contact, time_steps(contact, loads, 1))
+            t_closed = min(t_closed, time_steps(contact, loads, 1, {"closed_form_only": True}))
+            t_default = min(t_default, time_steps(contact, loads, 1))
             t_empty = min(t_empty, time_steps(empty, loads, 1))
     print(f"steps per run: {args.steps}, best of {args.repeat} alternating runs each")
-    print(f"CartilageContact FMU : {t_contact * 1e6:8.2f} us/step")
-    print(f"empty pythonfmu FMU  : {t_empty * 1e6:8.2f} us/step")
-    print(f"ratio                : {t_contact / t_empty:8.2f}  (target <= 2)")
+    print(f"CartilageContact FMU, closed_form_only : {t_closed * 1e6:8.2f} us/step")
+    print(f"CartilageContact FMU, default          : {t_default * 1e6:8.2f} us/step")
+    print(f"empty pythonfmu FMU                    : {t_empty * 1e6:8.2f} us/step")
+    print(f"ratio closed_form_only / empty         : {t_closed / t_empty:8.2f}  (target <= 2)")
+    print(f"ratio default / empty                  : {t_default / t_empty:8.2f}")
     return 0
 
 
