@@ -55,7 +55,7 @@ def _reference(p: ContactParameters, KF: float) -> dict[str, float]:
 
 def _chi(p: ContactParameters) -> float:
     m = 1.0 / (p.body1_h**3 / (3 * p.body1_mu_s) + p.body2_h**3 / (3 * p.body2_mu_s))
-    return m * (p.body1_h * p.body1_k + p.body2_h * p.body2_k)  # DESIGN.md correction
+    return m * (p.body1_h * p.body1_k + p.body2_h * p.body2_k)  # the corrected chi (README)
 
 
 def _centre_pressure(p: ContactParameters, KF, t: float) -> float:
@@ -90,7 +90,9 @@ def test_instantaneous_response_converges_to_closed_form(name):
     F = 800.0
     ref = _reference(p, F)
     errors = []
-    ns = (48, 96, 192)
+    # 64/128/256: on coarser grids the second-moment a (the whole outline's boundary points)
+    # is pre-asymptotic (s<1: error 8.0e-4 at 48 against 1.41e-3 at 64, a chance cancellation)
+    ns = (64, 128, 256)
     for n in ns:
         r = _solver(p, F, n).step(0.0, F)
         g = r.geometry

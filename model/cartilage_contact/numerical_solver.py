@@ -7,7 +7,7 @@ Two thin biphasic layers on rigid bones, gap ``Phi(x1, x2)`` [m] between the
 undeformed surfaces, approach ``delta0(t)`` [m], contact pressure
 ``P(x1, x2, t) >= 0`` [Pa].  Adding the two layer laws (eq. (1.3)) gives the
 combined surface displacement with ``m`` of eq. (1.10) and the corrected
-``chi = m (h1 k1 + h2 k2)`` (DESIGN.md section 1)::
+``chi = m (h1 k1 + h2 k2)`` (README, "Correction to the paper")::
 
     w1 + w2 = -(1/m) (Lap P + chi int_0^t Lap P dtau) = -(1/m) Lap p,
     p = K P = P + chi int_0^t P dtau                                  (eq. (3.2))
@@ -95,10 +95,15 @@ Contact-region outputs
 ----------------------
 The boundary is located between grid nodes by linear extrapolation of
 ``sqrt(P)`` (P vanishes quadratically at a C^{1,1} free boundary) along grid
-rows and columns; an ellipse is fitted by least squares to these points (its
-semi-axes ``a``, ``b`` and orientation ``theta``, with the convention of
-:mod:`cartilage_contact.misalignment`).  ``area`` is the integral over rows of
-the chord lengths; ``extent_x1``, ``extent_x2`` the half extents along the axes.
+rows and columns; the zone is the polygon through these points (sorted by
+angle about the contact nodes' centroid).  ``area`` is the polygon's area;
+``a``, ``b`` and ``theta`` (convention of :mod:`cartilage_contact.misalignment`)
+are the semi-axes and orientation of the ellipse with the same second moments
+of area as that polygon (Green's theorem): with ``xi1``, ``xi2`` the principal
+axes through the centroid, ``a = 2 sqrt(<xi1^2>)``, ``b = 2 sqrt(<xi2^2>)``
+(``<.>`` the mean over the zone; exact for an elliptic zone).  This is the
+definition the FMUs and the CLI use for a zone that is not an ellipse (after
+unloading).  ``extent_x1``, ``extent_x2`` are the half extents along the axes.
 """
 
 from __future__ import annotations
@@ -106,6 +111,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -272,16 +278,17 @@ class ContactGeometry:
     Attributes
     ----------
     area : float
-        Contact area [m2] (integral over rows of the chord lengths).
+        Contact area [m2] (the polygon through the boundary points).
     extent_x1, extent_x2 : float
         Half extents along x1, x2 [m] (``(max - min)/2`` of the boundary points).
     a, b : float
-        Semi-axes [m] of the least-squares ellipse through the boundary points;
+        Semi-axes [m] of the ellipse with the zone's second moments of area,
+        ``2 sqrt(<xi^2>)`` along the principal axes through the centroid;
         ``a`` along the axis within 45 degrees of x1.
     theta : float
         Angle [rad] in [-pi/4, pi/4] from x1 to the ``a`` axis.
     centre : tuple of float
-        Centre of the fitted ellipse [m].
+        Centroid of the zone [m].
     n_boundary_points : int
         Number of located boundary points.
     """
@@ -347,42 +354,72 @@ def _crossings(P: np.ndarray, coord: np.ndarray, h: float) -> tuple[np.ndarray, 
     return np.concatenate(pos), np.concatenate(idx)
 
 
-def _polygon_area(x: np.ndarray, y: np.ndarray, centre: tuple[float, float]) -> float:
-    """Area of the polygon through the points sorted by angle about ``centre``."""
+class _Moments(NamedTuple):
+    """Area [m2], centroid [m] and central second moments [m4] of a region."""
+
+    area: float
+    centre: tuple[float, float]
+    j11: float  # int (x1 - c1)^2 dA
+    j22: float  # int (x2 - c2)^2 dA
+    j12: float  # int (x1 - c1)(x2 - c2) dA
+
+
+def _polygon_moments(x: np.ndarray, y: np.ndarray, centre: tuple[float, float]) -> _Moments:
+    """Area, centroid and central second moments of the polygon through the
+    points sorted by angle about ``centre`` (Green's theorem, exact for the
+    polygon).  Coordinates are taken relative to ``centre`` to keep digits."""
     ang = np.arctan2(y - centre[1], x - centre[0])
-    o = np.argsort(ang)
-    xs, ys = x[o], y[o]
-    return 0.5 * abs(float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))))
+    o = np.argsort(ang, kind="stable")
+    xs, ys = x[o] - centre[0], y[o] - centre[1]
+    xn, yn = np.roll(xs, -1), np.roll(ys, -1)
+    cross = xs * yn - xn * ys
+    A = 0.5 * float(cross.sum())
+    if not A > 0.0:
+        return _Moments(0.0, centre, 0.0, 0.0, 0.0)
+    cx = float(((xs + xn) * cross).sum()) / (6.0 * A)
+    cy = float(((ys + yn) * cross).sum()) / (6.0 * A)
+    ixx = float(((xs * xs + xs * xn + xn * xn) * cross).sum()) / 12.0
+    iyy = float(((ys * ys + ys * yn + yn * yn) * cross).sum()) / 12.0
+    ixy = float(((xs * yn + 2.0 * xs * ys + 2.0 * xn * yn + xn * ys) * cross).sum()) / 24.0
+    return _Moments(A, (centre[0] + cx, centre[1] + cy), ixx - A * cx * cx, iyy - A * cy * cy, ixy - A * cx * cy)
 
 
-def _fit_ellipse(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, tuple[float, float]]:
-    """Least-squares conic ``A x^2 + B x y + C y^2 + D x + E y = 1`` (coordinates
-    shifted and scaled first); returns (a, b, theta, centre) with the issue's
-    convention."""
-    x0, y0 = float(np.mean(x)), float(np.mean(y))
-    scale = float(max(np.std(x), np.std(y), 1e-300))
-    u, v = (x - x0) / scale, (y - y0) / scale
-    M = np.column_stack([u * u, u * v, v * v, u, v])
-    coef, *_ = np.linalg.lstsq(M, np.ones_like(u), rcond=None)
-    A, B, C, D, E = coef
-    Q = np.array([[A, 0.5 * B], [0.5 * B, C]])
-    try:
-        c = np.linalg.solve(2.0 * Q, -np.array([D, E]))
-    except np.linalg.LinAlgError:
-        return math.nan, math.nan, math.nan, (x0, y0)
-    k = 1.0 + float(c @ Q @ c)  # (z - c)^T Q (z - c) = k
-    w, V = np.linalg.eigh(Q / k)
-    if not np.all(w > 0):
-        return math.nan, math.nan, math.nan, (x0, y0)
-    semi = scale / np.sqrt(w)
+def _node_moments(X1: np.ndarray, X2: np.ndarray, h1: float, h2: float) -> _Moments:
+    """Area, centroid and central second moments of the union of the cells
+    ``h1 x h2`` centred on the nodes ``(X1, X2)`` (each cell adds its own
+    ``h^2/12`` moment)."""
+    cell = h1 * h2
+    A = X1.size * cell
+    c1, c2 = float(X1.mean()), float(X2.mean())
+    d1, d2 = X1 - c1, X2 - c2
+    return _Moments(
+        A,
+        (c1, c2),
+        cell * float((d1 * d1).sum()) + A * h1 * h1 / 12.0,
+        cell * float((d2 * d2).sum()) + A * h2 * h2 / 12.0,
+        cell * float((d1 * d2).sum()),
+    )
+
+
+def _equivalent_ellipse(mom: _Moments) -> tuple[float, float, float]:
+    """Semi-axes ``(a, b)`` [m] and angle ``theta`` [rad] of the ellipse with the
+    same area-normalised second moments as the region: ``a = 2 sqrt(<xi1^2>)``,
+    ``b = 2 sqrt(<xi2^2>)`` along the principal axes ``xi1, xi2`` of the central
+    moments (for an ellipse of semi-axes a, b, ``<xi1^2> = a^2/4``); ``a`` along
+    the principal axis within 45 degrees of x1, ``theta`` in [-pi/4, pi/4]."""
+    if not mom.area > 0.0:
+        return 0.0, 0.0, 0.0
+    J = np.array([[mom.j11, mom.j12], [mom.j12, mom.j22]]) / mom.area
+    w, V = np.linalg.eigh(J)
+    w = np.maximum(w, 0.0)
     j = int(np.argmax(np.abs(V[0, :])))
     vec = V[:, j] * np.sign(V[0, j])
-    theta = math.atan2(vec[1], vec[0])
-    return float(semi[j]), float(semi[1 - j]), theta, (x0 + scale * c[0], y0 + scale * c[1])
+    theta = math.atan2(float(vec[1]), float(vec[0]))
+    return 2.0 * math.sqrt(float(w[j])), 2.0 * math.sqrt(float(w[1 - j])), theta
 
 
 def contact_geometry(P: np.ndarray, grid: SolverGrid) -> ContactGeometry:
-    """Area, extents and fitted ellipse of the region ``P > 0`` on ``grid``
+    """Area, extents and second-moment ellipse of the region ``P > 0`` on ``grid``
     (module docstring, "Contact-region outputs").
 
     Parameters
@@ -395,10 +432,15 @@ def contact_geometry(P: np.ndarray, grid: SolverGrid) -> ContactGeometry:
     Notes
     -----
     Boundary points come from :func:`_crossings` along both families of grid
-    lines (O(h^2) accurate).  ``area`` is the polygon through them sorted by
+    lines (O(h^2) accurate).  The region is the polygon through them sorted by
     angle about the centroid of the contact nodes (a star-shaped region is
-    assumed; if the region has several connected components, or too few points
-    were located, the node count times the cell area is used instead, O(h)).
+    assumed).  ``area`` is its area; ``a``, ``b``, ``theta`` and ``centre``
+    describe the ellipse with the same area-normalised second moments of area
+    (Green's theorem on the same polygon): ``a = 2 sqrt(<xi1^2>)``, ``b = 2
+    sqrt(<xi2^2>)`` about the centroid along the principal axes, the definition
+    the FMUs use for a zone that is not an ellipse.  If the region has several
+    connected components or holes, or too few points were located, the same
+    quantities come from the contact nodes' cells instead (O(h)).
     """
     inside = P > 0.0
     if not np.any(inside):
@@ -411,19 +453,27 @@ def contact_geometry(P: np.ndarray, grid: SolverGrid) -> ContactGeometry:
     X1, X2 = grid.mesh()
     centroid = (float(X1[inside].mean()), float(X2[inside].mean()))
     _, n_components = ndimage.label(inside)
-    if bx.size >= 8 and n_components == 1:
-        area = _polygon_area(bx, by, centroid)
-    else:
-        area = float(np.count_nonzero(inside)) * grid.h1 * grid.h2
+    simple = n_components == 1 and not _has_holes(inside)
+    mom = _polygon_moments(bx, by, centroid) if bx.size >= 8 and simple else None
+    if mom is None or not mom.area > 0.0:
+        mom = _node_moments(X1[inside], X2[inside], grid.h1, grid.h2)
+    a, b, theta = _equivalent_ellipse(mom)
     if bx.size >= 8:
         extent_x1 = 0.5 * float(bx.max() - bx.min())
         extent_x2 = 0.5 * float(by.max() - by.min())
-        a, b, theta, centre = _fit_ellipse(bx, by)
     else:  # a handful of nodes: half extents of the node set plus half a cell
         extent_x1 = 0.5 * float(X1[inside].max() - X1[inside].min() + grid.h1)
         extent_x2 = 0.5 * float(X2[inside].max() - X2[inside].min() + grid.h2)
-        a, b, theta, centre = extent_x1, extent_x2, 0.0, centroid
-    return ContactGeometry(area, extent_x1, extent_x2, a, b, theta, centre, int(bx.size))
+    return ContactGeometry(mom.area, extent_x1, extent_x2, a, b, theta, mom.centre, int(bx.size))
+
+
+def _has_holes(inside: np.ndarray) -> bool:
+    """True if the complement of ``inside`` has a component not touching the border."""
+    outside, n = ndimage.label(~inside)
+    if n <= 1:
+        return False
+    border = np.concatenate([outside[0], outside[-1], outside[:, 0], outside[:, -1]])
+    return np.setdiff1d(np.arange(1, n + 1), border).size > 0
 
 
 @dataclass
@@ -508,7 +558,7 @@ class ThinLayerSolver:
     m : float
         Layer modulus [Pa/m3], eq. (1.10).
     chi : float
-        Consolidation rate [1/s], ``m (h1 k1 + h2 k2)`` (DESIGN.md).
+        Consolidation rate [1/s], ``m (h1 k1 + h2 k2)`` (corrected eq. (1.10)).
     keep_fields : bool
         Store the pressure field in every :class:`StepResult`.
     max_iterations : int
