@@ -33,10 +33,19 @@ P(0, t)              ``p_max`` / ``p_centre``      centre pressure, eq. (8.13) [
 J(t)                 ``J``                         int p0 exp(-chi (t - tau)) dtau [Pa s]
 t_*(x1, x2)          ``t_star``                    time the contour reaches a point, eq. (8.15) [s]
 theta                ``theta``                     angle x1 -> a axis [rad]
+int_0^t P dtau       ``I``                         history of a point, unloading [Pa s]
+r (elliptic radius)  ``r = j dr``                  x1 = r cos phi, x2 = s r sin phi [m]
 ===================  ===========================  ==========================================
+
+Unloading (the contact zone shrinking): ``history_field`` (the thin-layer
+model reduced to the elliptic radius) and ``contact_history``
+(:class:`ContactHistory`, the closed form while the zone grows, the history
+field once it has shrunk: what the FMUs do).
 """
 
 from .closed_form import ClosedFormState, contact_state, operator_K, p0_from_KF, semi_axis_a
+from .contact_history import ContactHistory, ContactState
+from .history_field import FieldError, HistoryField
 from .load_history import ContactOutputs, HistoryState, LoadHistory, creep_kernel_G
 from .parameters import (
     DEFAULT_PARAMETERS,
@@ -54,11 +63,15 @@ from .pressure_field import PressureField, held_load, ramp_hold_load, ramp_load,
 
 __all__ = [
     "ClosedFormState",
+    "ContactHistory",
     "ContactOutputs",
+    "ContactState",
     "ContactParameters",
     "DEFAULT_PARAMETERS",
     "DerivedConstants",
     "FMI_PARAMETER_NAMES",
+    "FieldError",
+    "HistoryField",
     "HistoryState",
     "LoadHistory",
     "ParameterError",
