@@ -168,21 +168,11 @@ class CartilageContact(Fmi2Slave):
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         """As :meth:`Fmi2Slave.set_real`; a value reference that is not a
         settable Real is refused through :meth:`_fail`."""
-        setters = self._real_setters
-        for vr, value in zip(vrs, values, strict=True):
-            setter = setters.get(vr)
-            if setter is None:
-                self._fail(f"fmi2SetReal: value reference {vr} is not a settable Real of this FMU")
-            setter(value)
+        self._set_values(self._real_setters, vrs, values, "Real", float)
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         """As :meth:`Fmi2Slave.set_boolean`, refusing what is not a settable Boolean."""
-        setters = self._boolean_setters
-        for vr, value in zip(vrs, values, strict=True):
-            setter = setters.get(vr)
-            if setter is None:
-                self._fail(f"fmi2SetBoolean: value reference {vr} is not a settable Boolean of this FMU")
-            setter(bool(value))
+        self._set_values(self._boolean_setters, vrs, values, "Boolean", bool)
 
     def get_integer(self, vrs: list[int]) -> list[int]:
         """As :meth:`Fmi2Slave.get_integer`, through a table."""
@@ -194,12 +184,16 @@ class CartilageContact(Fmi2Slave):
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         """As :meth:`Fmi2Slave.set_integer`, refusing what is not a settable Integer."""
-        setters = self._integer_setters
+        self._set_values(self._integer_setters, vrs, values, "Integer", int)
+
+    def _set_values(self, setters: dict, vrs: list[int], values: list, kind: str, convert) -> None:
+        """fmi2Set<kind>: each value through its setter, converted; a value reference that is
+        not a settable variable of that type is refused through :meth:`_fail`."""
         for vr, value in zip(vrs, values, strict=True):
             setter = setters.get(vr)
             if setter is None:
-                self._fail(f"fmi2SetInteger: value reference {vr} is not a settable Integer of this FMU")
-            setter(int(value))
+                self._fail(f"fmi2Set{kind}: value reference {vr} is not a settable {kind} of this FMU")
+            setter(convert(value))
 
     def get_string(self, vrs: list[int]) -> list[str]:
         self._fail("fmi2GetString: this FMU has no String variables")
@@ -236,19 +230,20 @@ class CartilageContact(Fmi2Slave):
         self._provisional = None
         self._out = None
 
-    def _parameters(self) -> ContactParameters:
-        return ContactParameters.from_fmi({name: self._par[name] for name in _REAL_PARAMETERS})
-
-    def _new_history(self, state: ContactState | None = None) -> ContactHistory:
-        """A :class:`ContactHistory` for the parameters set (raises
-        :class:`ParameterError` or :class:`ValueError` naming a bad one)."""
-        const = self._parameters().derived()
+    def _new_history(
+        self, par: dict[str, Any] | None = None, start_time: float | None = None, state: ContactState | None = None
+    ) -> ContactHistory:
+        """A :class:`ContactHistory` for the parameters ``par`` (default: those set) from
+        ``start_time`` (default: the experiment's); raises :class:`ParameterError` or
+        :class:`ValueError` naming a bad parameter."""
+        par = self._par if par is None else par
+        const = ContactParameters.from_fmi({name: par[name] for name in _REAL_PARAMETERS}).derived()
         return ContactHistory(
             const,
-            closed_form_only=self._par["closed_form_only"],
-            nodes=self._par["history_nodes"],
+            closed_form_only=par["closed_form_only"],
+            nodes=par["history_nodes"],
             state=state,
-            time=self._start_time,
+            time=self._start_time if start_time is None else start_time,
         )
 
     def _current_history(self) -> ContactHistory | None:
@@ -342,7 +337,6 @@ class CartilageContact(Fmi2Slave):
         if not math.isfinite(F):
             self.log(f"load F = {F!r} N at t = {current_time!r} s is not finite: step refused", Fmi2Status.error)
             return False
-        history_state_before = history.state
         state = closed.state
         leaves_validity = history.closed_form_only and state.valid and not closed.application_is_valid(F)
         if leaves_validity:
@@ -355,18 +349,9 @@ class CartilageContact(Fmi2Slave):
                 self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
                 return False
         try:
-            new = history.step(F, step_size)
+            history.step(F, step_size)
         except FieldError as exc:
             self.log(f"at t = {current_time!r} s with F = {F!r} N: {exc}; step refused", Fmi2Status.error)
-            return False
-        field = new.field
-        if field is not None and not (math.isfinite(new.field_delta0) and np.isfinite(field.I).all()):
-            history.state = history_state_before
-            self.log(
-                f"load F = {F!r} N held for {step_size!r} s from t = {current_time!r} s overflows the "
-                "history field: step refused",
-                Fmi2Status.error,
-            )
             return False
         if F < 0.0:
             if not self._negative_warned:
@@ -418,12 +403,7 @@ class CartilageContact(Fmi2Slave):
             flags = {name: bool(state[name]) for name in ("negative_warned", "invalid_warned")}
             history = None
             if state["initialized"]:
-                saved_par, saved_start = self._par, self._start_time
-                self._par, self._start_time = par, values["start_time"]
-                try:
-                    history = self._new_history(_history_from_dict(state["history"]))
-                finally:
-                    self._par, self._start_time = saved_par, saved_start
+                history = self._new_history(par, values["start_time"], _history_from_dict(state["history"]))
         except Exception as exc:  # noqa: BLE001 - see _fail
             self._fail(f"fmi2SetFMUstate: invalid {STATE_FORMAT} FMU state: {exc!r}")
         self._par = par

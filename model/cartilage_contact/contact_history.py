@@ -185,10 +185,11 @@ class ContactHistory:
         shrinks_now = self.closed.shrinks(F0) if math.isfinite(F0) else False
         closed = self.closed.step_linear(F0, dFdt, h) if dFdt != 0.0 else self.closed.step(F0, h)
         self.closed.state = st.closed  # committed below, once the field has been advanced too
-        has_unloaded = st.has_unloaded or shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL)
+        shrinks = shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL)  # at or within the step
+        has_unloaded = st.has_unloaded or shrinks
         field, field_load, field_delta0 = st.field, st.field_load, st.field_delta0
         if self.field is not None:
-            if shrinks_now or closed.KF_end < closed.KF_max * (1.0 - VALIDITY_RTOL):
+            if shrinks:
                 field, field_load, field_delta0 = self._advance_field(F0, dFdt, h)
             else:  # K F at its largest value throughout the step
                 field, field_load, field_delta0 = self._advance_loading(F0, dFdt, h)
