@@ -68,6 +68,7 @@ import numpy as np
 from cartilage_contact import ContactOutputs, ContactParameters, HistoryState
 from cartilage_contact.contact_history import ContactHistory, ContactState, FieldError
 from cartilage_contact.history_field import FieldState
+from cartilage_contact.plausibility import nominal_strain
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
@@ -137,6 +138,8 @@ class CartilageContact(Fmi2Slave):
             setter = lambda value, name=name: self._set_parameter(name, value)  # noqa: E731
         elif name == "F_int":
             getter, setter = self._F_int, None
+        elif name == "strain":
+            getter, setter = self._strain, None
         elif name == "theta" or v.causality == "calculatedParameter":
             getter, setter = (lambda name=name: self._constant(name)), None
         else:  # outputs with feedthrough of F
@@ -282,6 +285,10 @@ class CartilageContact(Fmi2Slave):
     def _F_int(self) -> float:
         history = self._current_history()
         return 0.0 if history is None else history.closed.state.F_int
+
+    def _strain(self) -> float:
+        """Output ``strain``: the approach over the summed layer thickness."""
+        return nominal_strain(self._outputs().delta0, self._par["body1.h"] + self._par["body2.h"])
 
     def _constant(self, name: str) -> float:
         """A derived constant; 0 while the parameters are invalid (never NaN)."""

@@ -1,9 +1,19 @@
-"""The FMI interface of every CartilageContact FMU (the README's "Variables").
+"""The FMI interfaces of the CartilageContact FMUs (the README's "Variables").
 
-Declarations only, no behaviour: the order of :data:`VARIABLES` is the order
-of registration, hence the value references (0, 1, 2, ...), shared by the
-pythonfmu FMU and the native FMU.  Defaults of the parameters come from
-:class:`cartilage_contact.ContactParameters`.
+Declarations only, no behaviour.  Two interfaces, each shared by a pythonfmu
+FMU and a native (C) FMU:
+
+* :data:`FORCE` (:data:`VARIABLES`), model ``CartilageContact``: input the load
+  ``F``, outputs the approach ``delta0`` and the contact (inverse dynamics);
+* :data:`APPROACH` (:data:`APPROACH_VARIABLES`), model
+  ``CartilageContactApproach``: input the approach ``delta0``, outputs the load
+  ``F``, its tangent ``stiffness`` and the contact (forward dynamics).
+
+The order of a table is the order of registration, hence the value references
+(0, 1, 2, ...).  The two tables agree on every shared name's value reference
+but for the swapped input and output (0 and 1); ``stiffness`` is appended
+to the approach table.
+Defaults of the parameters come from :class:`cartilage_contact.ContactParameters`.
 """
 
 from __future__ import annotations
@@ -15,6 +25,8 @@ from cartilage_contact.parameters import DEFAULT_PARAMETERS
 
 MODEL_NAME = "CartilageContact"
 NATIVE_MODEL_NAME = "CartilageContactNative"
+APPROACH_MODEL_NAME = "CartilageContactApproach"
+APPROACH_NATIVE_MODEL_NAME = "CartilageContactApproachNative"
 
 #: Units used by the variables, as (name, SI base-unit exponents) for
 #: ``<UnitDefinitions>``: exponents of kg, m, s (all others zero).
@@ -22,6 +34,7 @@ UNITS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.s": {"kg": 1, "m": 1, "s": -1},
     "m": {"m": 1},
+    "N/m": {"kg": 1, "s": -2},
     "m2": {"m": 2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
     "Pa/m3": {"kg": 1, "m": -4, "s": -2},
@@ -37,8 +50,8 @@ class Variable:
     """One FMI scalar variable.
 
     ``type`` is ``"Real"``, ``"Integer"`` or ``"Boolean"``; ``start`` is the default for
-    inputs and parameters (``None`` for calculated values); ``depends_on_F``
-    marks outputs with direct feedthrough of the input F.
+    inputs and parameters (``None`` for calculated values); ``feedthrough``
+    marks outputs with direct feedthrough of the input (F, or delta0).
     """
 
     name: str
@@ -49,7 +62,7 @@ class Variable:
     start: float | bool | None
     description: str
     initial: str | None = None
-    depends_on_F: bool = False
+    feedthrough: bool = False
 
 
 _P = DEFAULT_PARAMETERS
@@ -57,12 +70,12 @@ _P = DEFAULT_PARAMETERS
 # fmt: off
 VARIABLES: tuple[Variable, ...] = (
     Variable("F", "Real", "input", "continuous", "N", 0.0, "load F(t) pressing the bones together"),
-    Variable("delta0", "Real", "output", "continuous", "m", None, "approach of the bones, eq. (2.3Ph)", depends_on_F=True),
-    Variable("a", "Real", "output", "continuous", "m", None, "semi-axis of the contact ellipse along the a axis (x1 when psi = 0), eq. (2.7Phb)", depends_on_F=True),
-    Variable("b", "Real", "output", "continuous", "m", None, "other semi-axis of the contact ellipse, b = s a", depends_on_F=True),
-    Variable("p_max", "Real", "output", "continuous", "Pa", None, "peak contact pressure (ellipse centre), eq. (8.13)", depends_on_F=True),
-    Variable("contact_area", "Real", "output", "continuous", "m2", None, "contact area pi a b", depends_on_F=True),
-    Variable("valid", "Boolean", "output", "discrete", None, None, "true while the outputs are the model's answer (closed_form_only: false once K F fell below its largest value)", depends_on_F=True),
+    Variable("delta0", "Real", "output", "continuous", "m", None, "approach of the bones, eq. (2.3Ph)", feedthrough=True),
+    Variable("a", "Real", "output", "continuous", "m", None, "semi-axis of the contact ellipse along the a axis (x1 when psi = 0), eq. (2.7Phb)", feedthrough=True),
+    Variable("b", "Real", "output", "continuous", "m", None, "other semi-axis of the contact ellipse, b = s a", feedthrough=True),
+    Variable("p_max", "Real", "output", "continuous", "Pa", None, "peak contact pressure (ellipse centre), eq. (8.13)", feedthrough=True),
+    Variable("contact_area", "Real", "output", "continuous", "m2", None, "contact area pi a b", feedthrough=True),
+    Variable("valid", "Boolean", "output", "discrete", None, None, "true while the outputs are the model's answer (closed_form_only: false once K F fell below its largest value)", feedthrough=True),
     Variable("F_int", "Real", "local", "continuous", "N.s", None, "internal state int_0^t F dtau", initial="calculated"),
     Variable("body1.R1", "Real", "parameter", "fixed", "m", _P.body1_R1, "body 1 principal radius along x1 (negative = concave, inf = flat)"),
     Variable("body1.R2", "Real", "parameter", "fixed", "m", _P.body1_R2, "body 1 principal radius along x2 (negative = concave, inf = flat)"),
@@ -83,11 +96,85 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("psi", "Real", "parameter", "fixed", "rad", _P.psi, "angle from body 1's x1 axis to body 2's x1 axis (0 = aligned)"),
     Variable("theta", "Real", "output", "discrete", "rad", None, "angle from body 1's x1 axis to the a axis of the contact ellipse, in [-pi/4, pi/4]"),
     Variable("closed_form_only", "Boolean", "parameter", "fixed", None, False, "true: the closed form continued through unloading, flagged by valid; false: unloading follows the thin-layer model"),
-    Variable("unloading", "Boolean", "output", "discrete", None, None, "true while K F is below its largest value so far: the zone lies inside its largest extent", depends_on_F=True),
+    Variable("unloading", "Boolean", "output", "discrete", None, None, "true while K F is below its largest value so far: the zone lies inside its largest extent", feedthrough=True),
     Variable("history_nodes", "Integer", "parameter", "fixed", None, HISTORY_NODES, "radial nodes of the unloading history field (even, 32 to 4096)"),
+    Variable("strain", "Real", "output", "continuous", "1", None, "nominal strain delta0/(h1 + h2) of the layers; the thin-layer model assumes it small", feedthrough=True),
 )
 # fmt: on
 
 VALUE_REFERENCES: dict[str, int] = {v.name: i for i, v in enumerate(VARIABLES)}
 OUTPUT_NAMES: tuple[str, ...] = tuple(v.name for v in VARIABLES if v.causality == "output")
 PARAMETER_NAMES: tuple[str, ...] = tuple(v.name for v in VARIABLES if v.causality == "parameter")
+
+
+def _approach_variables() -> tuple[Variable, ...]:
+    """The force table with input and first output swapped, ``valid`` and
+    ``F_int`` described for the approach input, ``stiffness`` appended."""
+    changed = {
+        "delta0": Variable(
+            "delta0", "Real", "input", "continuous", "m", 0.0, "approach of the bones delta0(t) (<= 0: no contact)"
+        ),
+        "F": Variable(
+            "F",
+            "Real",
+            "output",
+            "continuous",
+            "N",
+            None,
+            "contact load pressing the bones together, eq. (8.7) inverted",
+            feedthrough=True,
+        ),
+        "valid": Variable(
+            "valid",
+            "Boolean",
+            "output",
+            "discrete",
+            None,
+            None,
+            "true while the outputs are the model's answer (closed_form_only: false once delta0 fell below its largest value)",
+            feedthrough=True,
+        ),
+        "unloading": Variable(
+            "unloading",
+            "Boolean",
+            "output",
+            "discrete",
+            None,
+            None,
+            "true while delta0 is below its largest value so far: the zone lies inside its largest extent",
+            feedthrough=True,
+        ),
+    }
+    order = ("delta0", "F") + tuple(v.name for v in VARIABLES[2:])
+    by_name = {v.name: v for v in VARIABLES}
+    table = tuple(changed.get(name, by_name.get(name)) for name in order)
+    # fmt: off
+    stiffness = Variable("stiffness", "Real", "output", "continuous", "N/m", None, "tangent dF/d delta0 at the current state (elastic response, history fixed)", feedthrough=True)
+    # fmt: on
+    return (*table, stiffness)
+
+
+APPROACH_VARIABLES: tuple[Variable, ...] = _approach_variables()
+
+
+@dataclass(frozen=True)
+class FmuInterface:
+    """One FMU interface: model names, the input's name and the variable table."""
+
+    model_name: str
+    native_model_name: str
+    input_name: str
+    variables: tuple[Variable, ...]
+
+    @property
+    def value_references(self) -> dict[str, int]:
+        """Name -> value reference (the index in :attr:`variables`)."""
+        return {v.name: i for i, v in enumerate(self.variables)}
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables if v.causality == "output")
+
+
+FORCE = FmuInterface(MODEL_NAME, NATIVE_MODEL_NAME, "F", VARIABLES)
+APPROACH = FmuInterface(APPROACH_MODEL_NAME, APPROACH_NATIVE_MODEL_NAME, "delta0", APPROACH_VARIABLES)

@@ -197,7 +197,7 @@ def complete_model_description(xml: bytes | str, guid: str) -> bytes:
     outputs = ET.SubElement(structure, "Outputs")
     for v in VARIABLES:
         if v.causality == "output":
-            deps = str(index["F"]) if v.depends_on_F else ""
+            deps = str(index["F"]) if v.feedthrough else ""
             ET.SubElement(outputs, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
     initial_unknowns = ET.SubElement(structure, "InitialUnknowns")
     for v in VARIABLES:

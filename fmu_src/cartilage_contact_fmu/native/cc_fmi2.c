@@ -504,6 +504,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case CC_VR_F_INT: value[i] = inst->d.initialized ? inst->d.hist.F_int : 0.0; continue;
         case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
         case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
+        case CC_VR_STRAIN:
             break;
         default:
             FAIL(inst, "fmi2GetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
@@ -525,6 +526,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case CC_VR_A: value[i] = o->a; break;
         case CC_VR_B: value[i] = o->b; break;
         case CC_VR_P_MAX: value[i] = o->p_max; break;
+        case CC_VR_STRAIN: value[i] = o->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); break;
         default: value[i] = o->contact_area; break;
         }
         if (!isfinite(value[i])) {
@@ -976,6 +978,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
         case CC_VR_B: value[i] = dout.b; break;
         case CC_VR_P_MAX: value[i] = dout.p_max; break;
         case CC_VR_CONTACT_AREA: value[i] = dout.contact_area; break;
+        case CC_VR_STRAIN: value[i] = dout.delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); break;
         case CC_VR_THETA: value[i] = 0.0; break;
         default:
             FAIL(inst, "fmi2GetRealOutputDerivatives: value reference %u (%s) is not a Real output", (unsigned)vr[i],
