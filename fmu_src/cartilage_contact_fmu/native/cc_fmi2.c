@@ -217,6 +217,17 @@ static int field_memory(cc_instance *inst, int n) {
 /* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0) */
 static int runs_field(const cc_data *d) { return !d->closed_form_only && d->c.chi > 0.0; }
 
+/* What is wrong with a load history, or NULL: the one test of fmi2DoStep (before a step's result
+ * becomes the state) and of fmi2DeSerializeFMUstate, so that every state this FMU reaches, hence
+ * serializes, is one it accepts again. */
+static const char *history_problem(const cc_history *hs) {
+    if (!(isfinite(hs->time) && isfinite(hs->p_centre) && hs->F_int >= 0.0 && hs->F_int <= DBL_MAX &&
+          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_max >= 0.0 && hs->KF_max <= DBL_MAX &&
+          hs->p0_end >= 0.0 && hs->p0_end <= DBL_MAX))
+        return "load history";
+    return NULL;
+}
+
 static void set_start_values(cc_data *d) {
     memset(d, 0, sizeof *d);
     d->machine = ST_INSTANTIATED;
@@ -803,10 +814,7 @@ static const char *state_problem(const cc_data *d, const double *I, const double
         return "flags";
     if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
     if (!(isfinite(d->F) && isfinite(d->dFdt) && isfinite(d->start_time))) return "load or start time";
-    if (!(isfinite(hs->time) && isfinite(hs->p_centre) && hs->F_int >= 0.0 && hs->F_int <= DBL_MAX &&
-          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_max >= 0.0 && hs->KF_max <= DBL_MAX &&
-          hs->p0_end >= 0.0 && hs->p0_end <= DBL_MAX))
-        return "load history";
+    if (history_problem(hs) != NULL) return "load history";
     if (d->initialized) {
         cc_constants c;
         char msg[512];
@@ -1025,6 +1033,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s, expected %s s (the end of the last step): "
                    "step refused", rt, re);
     }
+    /* the extrapolated input F + dF/dt h, refused before anything changes when it (or dF/dt h)
+     * leaves the floating-point range: no non-finite load ever reaches the law or the state */
+    if (d->dFdt != 0.0 && !(isfinite(d->dFdt * h) && isfinite(d->F + d->dFdt * h))) {
+        char rd[40], re[40];
+        REPRS();
+        repr(d->dFdt, rd);
+        repr(d->F + d->dFdt * h, re);
+        FAIL(inst, "fmi2DoStep: the extrapolated load F + dF/dt h = %s N + %s N/s * %s s = %s N at t + h is not "
+                   "finite: step refused (the state is unchanged)", rF, rd, rh, re);
+    }
     /* tension */
     if (d->F < 0.0) {
         if (!d->negative_warned) {
@@ -1097,7 +1115,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
             status = fmi2Warning;
         }
     }
-    if (!(isfinite(next.F_int) && isfinite(next.KF_end) && isfinite(next.p_centre))) {
+    if (history_problem(&next) != NULL) {
         char rk[40];
         REPRS();
         repr(next.KF_end, rk);

@@ -283,7 +283,7 @@ void cc_outputs_now(const cc_constants *c, const cc_history *st, double F, cc_ou
     out->valid = st->valid && KF >= st->KF_max * (1.0 - CC_VALIDITY_RTOL);
     out->unloading = KF < st->KF_max * (1.0 - CC_VALIDITY_RTOL);
     out->KF = KF;
-    if (F <= 0.0) {
+    if (!(F > 0.0)) { /* also NaN, which never gets here (the FMI layer refuses it) */
         out->a = out->b = out->delta0 = out->p_max = out->contact_area = 0.0;
         return;
     }
@@ -645,7 +645,7 @@ void cc_output_derivatives(const cc_constants *c, const cc_history *st, double F
     cc_outputs_now(c, st, F, &o);
     d->valid = o.valid;
     d->KF = 0.0;
-    if (F <= 0.0) {
+    if (!(F > 0.0)) { /* also NaN, which never gets here (the FMI layer refuses it) */
         d->a = d->b = d->delta0 = d->p_max = d->contact_area = 0.0;
         return;
     }
