@@ -42,12 +42,14 @@ EXPECTED = {
     "closed_form_only": ("parameter", "fixed", "Boolean", None),
     "unloading": ("output", "discrete", "Boolean", None),
     "history_nodes": ("parameter", "fixed", "Integer", None),
+    "strain": ("output", "continuous", "Real", "1"),
 }
 #: SI base-unit exponents (kg, m, s, rad) each unit must declare.
 BASE_UNITS = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.s": {"kg": 1, "m": 1, "s": -1},
     "m": {"m": 1},
+    "N/m": {"kg": 1, "s": -2},
     "m2": {"m": 2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
     "Pa/m3": {"kg": 1, "m": -4, "s": -2},
@@ -94,7 +96,7 @@ def test_dependencies_declared(fmu):
     by_name = {v.name: v for v in md.modelVariables}
     F = by_name["F"]
     outputs = {u.variable.name: u for u in md.outputs}
-    assert set(outputs) == {"delta0", "a", "b", "p_max", "contact_area", "valid", "theta", "unloading"}
+    assert set(outputs) == {"delta0", "a", "b", "p_max", "contact_area", "valid", "theta", "unloading", "strain"}
     for name, unknown in outputs.items():
         expected = [] if name == "theta" else [F]  # direct feedthrough of F; theta only from parameters
         assert unknown.dependencies == expected, name

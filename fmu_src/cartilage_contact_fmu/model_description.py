@@ -7,9 +7,10 @@ start values written with ``%.16g`` (``inf`` is not an ``xs:double``), a
 random GUID (``uuid1``) and the build time.  :func:`complete_model_description`
 keeps what pythonfmu got right (model name, CoSimulation capabilities,
 LogCategories), checks that its variable list is exactly
-:data:`cartilage_contact_fmu.interface.VARIABLES` (names, value references,
-causalities, types), and rewrites ModelVariables and ModelStructure from that
-table, so the pythonfmu FMU and the native FMU describe the same interface.
+:class:`cartilage_contact_fmu.interface.FmuInterface` table of the FMU (names,
+value references, causalities, types), and rewrites ModelVariables and
+ModelStructure from that table, so the pythonfmu FMU and the native FMU of an
+interface describe the same interface.
 
 This is the only module that edits the model description.
 """
@@ -20,7 +21,7 @@ import math
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
 
-from .interface import MODEL_NAME, UNITS, VARIABLES, Variable
+from .interface import FORCE, UNITS, FmuInterface, Variable
 
 __all__ = [
     "DEFAULT_EXPERIMENT",
@@ -60,7 +61,7 @@ _INITIAL_DEPENDENCIES: dict[str, tuple[str, ...]] = {
     "chi": _LAYERS + _PERMEABILITY,
     "valid": (),
 }
-_CONTACT_DEPENDENCIES = ("F",) + _GEOMETRY + _LAYERS + _PERMEABILITY
+_PARAMETER_DEPENDENCIES = _GEOMETRY + _LAYERS + _PERMEABILITY
 
 
 def format_xs_double(value: float) -> str:
@@ -79,9 +80,10 @@ def _index(variables: Iterable[Variable]) -> dict[str, int]:
     return {v.name: i + 1 for i, v in enumerate(variables)}
 
 
-def initial_unknown_dependencies(name: str) -> tuple[str, ...]:
-    """Names of the knowns the initial unknown ``name`` depends on."""
-    return _INITIAL_DEPENDENCIES.get(name, _CONTACT_DEPENDENCIES)
+def initial_unknown_dependencies(name: str, input_name: str = "F") -> tuple[str, ...]:
+    """Names of the knowns the initial unknown ``name`` depends on (``input_name``:
+    the FMU's input, ``F`` or ``delta0``)."""
+    return _INITIAL_DEPENDENCIES.get(name, (input_name, *_PARAMETER_DEPENDENCIES))
 
 
 def _initial(v: Variable) -> str | None:
@@ -133,19 +135,19 @@ def _unit_definitions(used: Iterable[str], units: Mapping[str, Mapping[str, int]
     return element
 
 
-def _check_pythonfmu_variables(variables_node: ET.Element) -> None:
+def _check_pythonfmu_variables(variables_node: ET.Element, variables: tuple[Variable, ...]) -> None:
     """The variables pythonfmu registered must be the interface table, in order."""
     found = variables_node.findall("ScalarVariable")
-    if len(found) != len(VARIABLES):
-        raise ValueError(f"pythonfmu wrote {len(found)} variables, the interface has {len(VARIABLES)}")
-    for i, (sv, v) in enumerate(zip(found, VARIABLES, strict=True)):
+    if len(found) != len(variables):
+        raise ValueError(f"pythonfmu wrote {len(found)} variables, the interface has {len(variables)}")
+    for i, (sv, v) in enumerate(zip(found, variables, strict=True)):
         got = (sv.get("name"), sv.get("valueReference"), sv.get("causality"), sv.get("variability"), sv[0].tag)
         want = (v.name, str(i), v.causality, v.variability, v.type)
         if got != want:
             raise ValueError(f"variable {i}: pythonfmu wrote {got}, the interface says {want}")
 
 
-def complete_model_description(xml: bytes | str, guid: str) -> bytes:
+def complete_model_description(xml: bytes | str, guid: str, interface: FmuInterface = FORCE) -> bytes:
     """Complete pythonfmu's modelDescription.xml (see the module docstring).
 
     Parameters
@@ -154,6 +156,9 @@ def complete_model_description(xml: bytes | str, guid: str) -> bytes:
         The modelDescription.xml written by pythonfmu.
     guid : str
         GUID to write (the build derives it from the FMU's content).
+    interface : FmuInterface
+        The FMU's interface (:data:`~cartilage_contact_fmu.interface.FORCE` or
+        :data:`~cartilage_contact_fmu.interface.APPROACH`).
 
     Returns
     -------
@@ -163,15 +168,17 @@ def complete_model_description(xml: bytes | str, guid: str) -> bytes:
     root = ET.fromstring(xml)
     if root.tag != "fmiModelDescription" or root.get("fmiVersion") != "2.0":
         raise ValueError("not an FMI 2.0 model description")
-    if root.get("modelName") != MODEL_NAME:
-        raise ValueError(f"model name {root.get('modelName')!r}, expected {MODEL_NAME!r}")
+    variables = interface.variables
+    model_name = interface.model_name
+    if root.get("modelName") != model_name:
+        raise ValueError(f"model name {root.get('modelName')!r}, expected {model_name!r}")
     variables_node = root.find("ModelVariables")
     cosim = root.find("CoSimulation")
     if variables_node is None or cosim is None:
         raise ValueError("model description without ModelVariables or CoSimulation")
-    _check_pythonfmu_variables(variables_node)
-    if cosim.get("modelIdentifier") != MODEL_NAME:
-        raise ValueError(f"modelIdentifier {cosim.get('modelIdentifier')!r}, expected {MODEL_NAME!r}")
+    _check_pythonfmu_variables(variables_node, variables)
+    if cosim.get("modelIdentifier") != model_name:
+        raise ValueError(f"modelIdentifier {cosim.get('modelIdentifier')!r}, expected {model_name!r}")
 
     attrib = {k: v for k, v in root.attrib.items() if k != "generationDateAndTime"}
     attrib["guid"] = guid
@@ -182,27 +189,27 @@ def complete_model_description(xml: bytes | str, guid: str) -> bytes:
     cosim_attrib = dict(cosim.attrib)
     cosim_attrib.update(COSIMULATION_FLAGS)
     ET.SubElement(new, "CoSimulation", cosim_attrib)
-    new.append(_unit_definitions((v.unit for v in VARIABLES if v.unit is not None), UNITS))
+    new.append(_unit_definitions((v.unit for v in variables if v.unit is not None), UNITS))
     categories = root.find("LogCategories")
     if categories is not None:
         new.append(categories)
     ET.SubElement(new, "DefaultExperiment", DEFAULT_EXPERIMENT)
 
     model_variables = ET.SubElement(new, "ModelVariables")
-    for vr, v in enumerate(VARIABLES):
+    for vr, v in enumerate(variables):
         model_variables.append(_scalar_variable(v, vr))
 
-    index = _index(VARIABLES)
+    index = _index(variables)
     structure = ET.SubElement(new, "ModelStructure")
     outputs = ET.SubElement(structure, "Outputs")
-    for v in VARIABLES:
+    for v in variables:
         if v.causality == "output":
-            deps = str(index["F"]) if v.feedthrough else ""
+            deps = str(index[interface.input_name]) if v.feedthrough else ""
             ET.SubElement(outputs, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
     initial_unknowns = ET.SubElement(structure, "InitialUnknowns")
-    for v in VARIABLES:
+    for v in variables:
         if v.causality in ("output", "calculatedParameter"):
-            deps = sorted(index[name] for name in initial_unknown_dependencies(v.name))
+            deps = sorted(index[name] for name in initial_unknown_dependencies(v.name, interface.input_name))
             ET.SubElement(
                 initial_unknowns,
                 "Unknown",

@@ -72,6 +72,7 @@ __all__ = [
     "MAX_CHI_DT",
     "MAX_NODES",
     "MIN_NODES",
+    "ApproachSolution",
     "FieldError",
     "FieldState",
     "FieldSolution",
@@ -127,6 +128,19 @@ class FieldSolution(NamedTuple):
     P_old: np.ndarray
     P: np.ndarray
     delta0: float
+    iterations: int
+
+
+class ApproachSolution(NamedTuple):
+    """One solved instant in displacement control: the field it belongs to, the
+    nodal pressure [Pa], the load [N], ``dF/d delta0`` [N/m] and the iterations."""
+
+    dr: float
+    I: np.ndarray  # noqa: E741
+    P_old: np.ndarray
+    P: np.ndarray
+    F: float
+    stiffness: float
     iterations: int
 
 
@@ -242,10 +256,30 @@ class HistoryField:
         if dr == 0.0:
             dr = self.initial_spacing(F)
         while True:
-            P, delta0, its = self._lcp(F, dt, dr, I, P_old)
+            P, delta0, its, _ = self._lcp(F, dt, dr, I, P_old)
             on = np.flatnonzero(P > 0.0)
             if on.size == 0 or on[-1] < self.nodes - COARSEN_MARGIN:
                 return FieldSolution(dr, I, P_old, P, delta0, its)
+            dr, I, P_old = self.coarsened(dr, I, P_old)  # noqa: E741
+
+    def solve_approach(self, state: FieldState, delta0: float, dt: float) -> ApproachSolution:
+        """As :meth:`solve` in displacement control: the approach ``delta0`` [m]
+        > 0 given at the end of the sub-step, the load an output (no
+        equilibrium unknown).  ``F = 2 pi s int P r dr`` [N] (the discrete
+        ``int P dA``), ``stiffness = dF/d delta0`` [N/m] of the discrete
+        solution with the contact set and the history fixed.  The grid must
+        have been laid (by the loading path)."""
+        dr, I, P_old = state  # noqa: E741
+        if dr == 0.0:
+            raise ValueError("history field: no grid yet (displacement control starts from a loaded field)")
+        while True:
+            P, _, its, s1 = self._lcp(0.0, dt, dr, I, P_old, delta0)
+            on = np.flatnonzero(P > 0.0)
+            if on.size == 0 or on[-1] < self.nodes - COARSEN_MARGIN:
+                area = 2.0 * math.pi * self.const.s * dr * dr
+                F = area * float(self.omega @ P)
+                stiffness = area * self.const.m * s1 if on.size else 0.0
+                return ApproachSolution(dr, I, P_old, P, F, stiffness, its)
             dr, I, P_old = self.coarsened(dr, I, P_old)  # noqa: E741
 
     def _lcp(
@@ -255,7 +289,12 @@ class HistoryField:
         dr: float,
         I: np.ndarray,  # noqa: E741
         P_old: np.ndarray,
-    ) -> tuple[np.ndarray, float, int]:
+        delta0_given: float | None = None,
+    ) -> tuple[np.ndarray, float, int, float]:
+        """One obstacle problem: load control (``F`` [N] given, ``delta0`` the extra
+        unknown) or, with ``delta0_given`` [m], displacement control.  Returns the
+        nodal pressure [Pa], the approach [m], the iterations and ``sum omega W0``
+        (the load's sensitivity to the approach, in units of ``2 pi s m dr^2``)."""
         const = self.const
         m, chi = const.m, const.chi
         n = self.nodes
@@ -268,8 +307,9 @@ class HistoryField:
         upper = -ck * self.k_plus[:-1]
         lower = -ck * self.k_minus[1:]
         S = P_old > 0.0
-        if not S.any():  # no contact to start from: the elastic closed-form zone, eq. (2.7Phb)
-            S = dr * dr * self.j2 < math.cbrt(F / const.C)
+        if not S.any():  # no contact to start from: the elastic closed-form zone, eqs. (2.7Phb), (2.3Ph)
+            a2 = math.cbrt(F / const.C) if delta0_given is None else delta0_given / const.delta_coef
+            S = dr * dr * self.j2 < a2
             S[0] = True
         rhs = np.empty((n, 2), order="F")
         seen: set[bytes] = set()
@@ -283,8 +323,10 @@ class HistoryField:
             rhs[:, 1] = rhs[:, 0] * base
             W = dgtsv(np.where(link, lower, 0.0), np.where(S, diag, 1.0), np.where(link, upper, 0.0), rhs)[3]
             s1 = float(self.omega @ W[:, 0])
-            s2 = float(self.omega @ W[:, 1])
-            delta0 = (target + s2) / s1
+            if delta0_given is None:
+                delta0 = (target + float(self.omega @ W[:, 1])) / s1
+            else:
+                delta0 = delta0_given
             u = delta0 * W[:, 0] - W[:, 1]
             u[~S] = 0.0
             lam = cc * self.neg_laplacian(u, dr) + base - delta0
@@ -292,13 +334,13 @@ class HistoryField:
             lscale = max(float(np.abs(base - delta0).max()), 1e-300)
             S_new = (S & (u > -_SET_RTOL * umax)) | (~S & (lam < -_SET_RTOL * lscale))
             if np.array_equal(S_new, S):
-                return m * np.maximum(u, 0.0), float(delta0), it
+                return m * np.maximum(u, 0.0), float(delta0), it, s1
             key = S_new.tobytes()
             if key in seen:  # cycling: keep the strictly positive part
                 S_new = S & (u > 0.0)
             seen.add(key)
             S = S_new
-            if not S.any():
+            if not S.any() and delta0_given is None:  # in displacement control no contact is an answer
                 S[:] = True
         raise FieldError(f"history field: active set not converged in {limit} iterations (F = {F!r} N)")
 

@@ -621,25 +621,36 @@ class ThinLayerSolver:
             self.factorizations += 1
         return self._factor
 
-    def _solve_lcp(self, F: float, c: float, lapq: np.ndarray, S0: np.ndarray) -> tuple[np.ndarray, float, int, float]:
-        """Solve for u = P/m and delta0 (module docstring); returns (u, delta0, its, compl)."""
+    def _solve_lcp(
+        self, F: float, c: float, lapq: np.ndarray, S0: np.ndarray, delta0_given: float | None = None
+    ) -> tuple[np.ndarray, float, int, float]:
+        """Solve for u = P/m and delta0 (module docstring); returns (u, delta0, its, compl).
+        With ``delta0_given`` [m]: displacement control, the approach given, F unused
+        (an empty contact set is then an answer)."""
         phi = self.phi
         base = phi + lapq  # Phi - Lap_h(q/m)   (lapq = -Lap_h q/m = A q/m)
         target = F / (self.m * self.cell)
+        displacement = delta0_given is not None
         S = S0.copy()
         if not S.any():
-            S[:] = True
+            if displacement:  # start from where the surfaces overlap
+                S = base < delta0_given
+            if not S.any():
+                S[:] = True
         seen: set[bytes] = set()
         n = phi.size
         for it in range(1, self.max_iterations + 1):
             idx = np.flatnonzero(S)
-            lu = self._factorized(S, c)
-            rhs = np.column_stack([np.ones(idx.size), base[idx]])
-            W = lu.solve(rhs)
-            s1, s2 = W[:, 0].sum(), W[:, 1].sum()
-            delta0 = (target + s2) / s1
             u = np.zeros(n)
-            u[idx] = delta0 * W[:, 0] - W[:, 1]
+            if idx.size:
+                lu = self._factorized(S, c)
+                rhs = np.column_stack([np.ones(idx.size), base[idx]])
+                W = lu.solve(rhs)
+                s1, s2 = W[:, 0].sum(), W[:, 1].sum()
+                delta0 = delta0_given if displacement else (target + s2) / s1
+                u[idx] = delta0 * W[:, 0] - W[:, 1]
+            else:
+                delta0 = delta0_given
             lam = c * (self.A @ u) + base - delta0
             lam[idx] = 0.0
             umax = max(float(u.max()), 1e-300)
@@ -659,11 +670,11 @@ class ThinLayerSolver:
             if key in seen:
                 # cycling: fall back to the intersection (strictly positive part), continue
                 S_new = S & (u > 0.0)
-                if not S_new.any():
+                if not S_new.any() and not displacement:
                     S_new = S
             seen.add(key)
             S = S_new
-            if not S.any():
+            if not S.any() and not displacement:
                 S[:] = True
         raise SolverError(f"active-set iteration did not converge in {self.max_iterations} iterations")
 
@@ -698,6 +709,33 @@ class ThinLayerSolver:
         self.active = P > 0.0
         self.time = t
         return self._result(t, F, delta0, its, compl)
+
+    def step_approach(self, t: float, delta0: float) -> StepResult:
+        """Advance to time t [s] with the approach ``delta0`` [m] given
+        (displacement control, linear in time since the last node); the load
+        is the pressure's integral, ``StepResult.F = load_carried``.
+
+        The same discrete problem as :meth:`step` with ``delta0`` known and the
+        equilibrium equation (eq. (1.14)) dropped.
+        """
+        if not (math.isfinite(t) and math.isfinite(delta0)):
+            raise ValueError(f"time {t!r} and approach {delta0!r} must be finite")
+        if self.time is None:
+            dt = 0.0
+        else:
+            dt = t - self.time
+            if not dt > 0.0:
+                raise ValueError(f"time {t!r} must be later than the previous time node {self.time!r}")
+        c = 1.0 + 0.5 * self.chi * dt
+        q = self.chi * (self.I + 0.5 * dt * self.P)
+        lapq = self.A @ (q / self.m)
+        u, _, its, compl = self._solve_lcp(0.0, c, lapq, self.active, delta0_given=float(delta0))
+        P = self.m * u
+        self.I = self.I + 0.5 * dt * (self.P + P)
+        self.P = P
+        self.active = P > 0.0
+        self.time = t
+        return self._result(t, float(P.sum() * self.cell), float(delta0), its, compl)
 
     def _result(self, t: float, F: float, delta0: float, its: int, compl: float) -> StepResult:
         grid = self.grid
