@@ -43,8 +43,12 @@ class KindDifferences:
     model_identifier: str
     #: the FMI function that refuses a load F = NaN or +-inf
     non_finite_F_refused_by: str
-    #: status of a refused ``fmi2DoStep``: pythonfmu 0.7.0 maps ``do_step() -> False`` to fmi2Discard
+    #: status of a step the model refuses (stop_when_invalid, history field not converged):
+    #: pythonfmu 0.7.0 maps ``do_step() -> False`` to fmi2Discard
     refused_step_status: int
+    #: status of ``fmi2DoStep`` with bad arguments (step size, communication point): the
+    #: pythonfmu slave fails the call (fmi2Fatal, so that fmpy's simulate_fmu raises)
+    bad_step_status: int
     #: status of other refused calls (``fmi2ExitInitializationMode`` with invalid parameters):
     #: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal
     refused_call_status: int
@@ -61,8 +65,9 @@ class KindDifferences:
 DIFFERENCES: dict[str, KindDifferences] = {
     "python": KindDifferences(
         model_identifier="CartilageContact",
-        non_finite_F_refused_by="fmi2DoStep",
+        non_finite_F_refused_by="fmi2SetReal",
         refused_step_status=DISCARD,
+        bad_step_status=FATAL,
         refused_call_status=FATAL,
         error_state=False,
         get_before_initialization=True,
@@ -72,6 +77,7 @@ DIFFERENCES: dict[str, KindDifferences] = {
         model_identifier="CartilageContactNative",
         non_finite_F_refused_by="fmi2SetReal",
         refused_step_status=ERROR,
+        bad_step_status=ERROR,
         refused_call_status=ERROR,
         error_state=True,
         get_before_initialization=False,

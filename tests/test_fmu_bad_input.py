@@ -309,7 +309,7 @@ def test_non_positive_step_size_refused(instance, fmu_kind, h):
     saved = instance.slave.getFMUstate()
     with pytest.raises(FMICallException) as excinfo:
         instance.do_step(10.0, h)
-    assert excinfo.value.status == DIFFERENCES[fmu_kind].refused_step_status
+    assert excinfo.value.status == DIFFERENCES[fmu_kind].bad_step_status
     errors = instance.messages_with(ERROR)
     assert errors == [f"fmi2DoStep: communication step size {h!r} s is invalid (must be finite and > 0): step refused"]
     assert instance.outputs() == before and instance.get("F_int") == F_int

@@ -143,8 +143,9 @@ def test_serialized_state_holds_the_whole_history(python_fmu):
     assert history["field"] is None, "closed_form_only runs no history field"
     assert history["valid"] is False and history["time"] == 30.0
     assert history["F_int"] == F_int == 800.0 * 20.0 + 100.0 * 10.0
-    assert decoded["invalid_warned"] is True and decoded["negative_warned"] is False
-    assert decoded["F"] == 100.0 and decoded["F_held"] == 100.0
+    assert decoded["format"] == "CartilageContact/fmu-state/3"
+    assert decoded["invalid_warned"] is True and decoded["input_warned"] is False
+    assert decoded["input"] == 100.0 and decoded["input_held"] == 100.0
 
 
 def test_restored_state_keeps_validity_and_warning_flag(fmu):

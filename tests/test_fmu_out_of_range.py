@@ -92,7 +92,7 @@ def test_fmu_state_with_non_finite_history_refused(python_fmu):
             inst.slave.setFMUstate(bad)
         inst.slave.freeFMUstate(bad)
         errors = inst.messages_with(ERROR)
-        assert errors and "history field F_int = nan is not finite" in errors[-1], errors
+        assert errors and "state value F_int = nan is not finite" in errors[-1], errors
         assert inst.get("F_int") == F_int == 8000.0, "a refused state must leave the instance as it was"
     finally:
         inst.free()
@@ -117,9 +117,11 @@ def test_communication_point_must_continue_the_last_step(instance, t):
     assert instance.get("F_int") == F_int == 8000.0
 
 
-def test_fmu_state_of_the_earlier_format_refused_by_name(python_fmu):
-    """A state written by the earlier pythonfmu FMU (format 1: no history field) is refused with a
-    message naming both formats, and the instance keeps its own state."""
+@pytest.mark.parametrize("old_format", ["CartilageContact/fmu-state/1", "CartilageContact/fmu-state/2"])
+def test_fmu_state_of_an_earlier_format_refused_by_name(python_fmu, old_format):
+    """A state written by an earlier pythonfmu FMU (format 1: no history field; format 2: the
+    load under other keys) is refused with a message naming both formats, and the instance keeps
+    its own state."""
     inst = FmuInstance(str(python_fmu))
     try:
         inst.initialize({})
@@ -128,7 +130,7 @@ def test_fmu_state_of_the_earlier_format_refused_by_name(python_fmu):
         state = inst.slave.getFMUstate()
         decoded = json.loads(bytes(inst.slave.serializeFMUstate(state)).decode("utf-8"))
         inst.slave.freeFMUstate(state)
-        decoded["format"] = "CartilageContact/fmu-state/1"
+        decoded["format"] = old_format
         for key in ("field", "field_load", "field_delta0", "has_unloaded", "KF_max"):
             del decoded["history"][key]
         decoded["history"]["KF_applied"] = 800.0
@@ -137,7 +139,7 @@ def test_fmu_state_of_the_earlier_format_refused_by_name(python_fmu):
             inst.slave.setFMUstate(old)
         inst.slave.freeFMUstate(old)
         errors = inst.messages_with(ERROR)
-        assert errors and "CartilageContact/fmu-state/1" in errors[-1] and "fmu-state/2" in errors[-1], errors
+        assert errors and old_format in errors[-1] and "CartilageContact/fmu-state/3" in errors[-1], errors
         assert inst.get("F_int") == 8000.0, "a refused state must leave the instance as it was"
     finally:
         inst.free()

@@ -8,11 +8,13 @@ FMU's content (a UUID 5 of a SHA-256 over every file), and every zip entry gets
 a fixed timestamp and permissions, in sorted order.  Building the same sources
 twice gives byte-identical FMUs.
 
-The FMU carries, under ``resources/``::
+Two pythonfmu FMUs, one per interface: ``CartilageContact.fmu`` (load in) and
+``CartilageContactApproach.fmu`` (approach in).  Each carries, under ``resources/``::
 
-    cartilage_contact_slave.py      the pythonfmu slave (slavemodule.txt names it)
+    <slave module>.py               the pythonfmu slave (slavemodule.txt names it):
+                                    cartilage_contact_slave / cartilage_contact_approach_slave
     cartilage_contact/              the model package (pure NumPy/SciPy)
-    cartilage_contact_fmu/          __init__.py and interface.py only
+    cartilage_contact_fmu/          __init__.py, interface.py and slave_base.py only
     pythonfmu/                      pythonfmu's Python sources (added by pythonfmu)
 
 so it runs in a Python host with numpy and scipy (and pythonfmu's C wrapper
@@ -31,27 +33,28 @@ from pathlib import Path
 import cartilage_contact
 
 from .fmu_archive import content_guid, write_fmu_zip
-from .interface import MODEL_NAME
+from .interface import APPROACH, FORCE, FmuInterface
 from .model_description import complete_model_description
 
-__all__ = ["FMU_FILENAME", "SLAVE_MODULE", "build_all", "build_python_fmu"]
+__all__ = ["FMU_FILENAME", "SLAVE_MODULE", "SLAVE_MODULES", "build_all", "build_python_fmu"]
 
 HERE = Path(__file__).resolve().parent
-#: Name of the slave module inside the FMU (distinctive: pythonfmu FMUs in one
-#: host share ``sys.modules``).
-SLAVE_MODULE = "cartilage_contact_slave"
-#: File name of the pythonfmu FMU.
-FMU_FILENAME = f"{MODEL_NAME}.fmu"
-#: Files of this package that the FMU needs (the slave imports the interface).
-_FMU_PACKAGE_FILES = ("__init__.py", "interface.py")
+#: Name of the slave module inside each FMU, by model name (distinctive: pythonfmu
+#: FMUs in one host share ``sys.modules``).
+SLAVE_MODULES = {FORCE.model_name: "cartilage_contact_slave", APPROACH.model_name: "cartilage_contact_approach_slave"}
+SLAVE_MODULE = SLAVE_MODULES[FORCE.model_name]
+#: File name of the (force) pythonfmu FMU.
+FMU_FILENAME = f"{FORCE.model_name}.fmu"
+#: Files of this package that the FMU needs (the slave imports the interface and the base).
+_FMU_PACKAGE_FILES = ("__init__.py", "interface.py", "slave_base.py")
 _GUID_NAMESPACE = uuid.UUID("6f1c9c1e-5b7a-4f43-9c4e-2d6a3b1f0c11")
 
 
-def _stage(stage: Path) -> Path:
-    """Copy the slave, the model package and the interface into ``stage``."""
+def _stage(stage: Path, module: str) -> Path:
+    """Copy the slave ``module``, the model package and the interface into ``stage``."""
     stage.mkdir(parents=True)
-    script = stage / f"{SLAVE_MODULE}.py"
-    shutil.copyfile(HERE / f"{SLAVE_MODULE}.py", script)
+    script = stage / f"{module}.py"
+    shutil.copyfile(HERE / f"{module}.py", script)
     model_src = Path(cartilage_contact.__file__).resolve().parent
     shutil.copytree(model_src, stage / "cartilage_contact", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     package = stage / "cartilage_contact_fmu"
@@ -66,8 +69,9 @@ def _pythonfmu_build(script: Path, dest: Path) -> Path:
     (it prepends the script's folder to ``sys.path`` and imports the slave)."""
     from pythonfmu import FmuBuilder
 
+    module = script.stem
     saved_path = list(sys.path)
-    saved_module = sys.modules.get(SLAVE_MODULE)
+    saved_module = sys.modules.get(module)
     try:
         return FmuBuilder.build_FMU(
             script,
@@ -80,37 +84,40 @@ def _pythonfmu_build(script: Path, dest: Path) -> Path:
     finally:
         sys.path[:] = saved_path
         if saved_module is None:
-            sys.modules.pop(SLAVE_MODULE, None)
+            sys.modules.pop(module, None)
         else:
-            sys.modules[SLAVE_MODULE] = saved_module
+            sys.modules[module] = saved_module
 
 
-def build_python_fmu(outdir: str | Path) -> Path:
-    """Build the pythonfmu FMU into ``outdir``.
+def build_python_fmu(outdir: str | Path, interface: FmuInterface = FORCE) -> Path:
+    """Build the pythonfmu FMU of ``interface`` into ``outdir``.
 
     Parameters
     ----------
     outdir : str or Path
         Output folder (created if missing).
+    interface : FmuInterface
+        :data:`~cartilage_contact_fmu.interface.FORCE` (default) or
+        :data:`~cartilage_contact_fmu.interface.APPROACH`.
 
     Returns
     -------
     Path
-        ``outdir / "CartilageContact.fmu"``.
+        ``outdir / "CartilageContact.fmu"`` (or ``CartilageContactApproach.fmu``).
     """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="cartilage_contact_build_") as tmp:
-        script = _stage(Path(tmp) / "stage")
+        script = _stage(Path(tmp) / "stage", SLAVE_MODULES[interface.model_name])
         raw = _pythonfmu_build(script, Path(tmp) / "raw")
         with zipfile.ZipFile(raw) as zf:
             entries = {i.filename: zf.read(i) for i in zf.infolist() if not i.is_dir()}
     entries = {n: d for n, d in entries.items() if "__pycache__" not in n and not n.endswith(".pyc")}
     raw_description = entries.pop("modelDescription.xml")
     placeholder = "{00000000-0000-0000-0000-000000000000}"
-    guid = content_guid(_GUID_NAMESPACE, entries, complete_model_description(raw_description, placeholder))
-    entries["modelDescription.xml"] = complete_model_description(raw_description, guid)
-    dest = outdir / FMU_FILENAME
+    guid = content_guid(_GUID_NAMESPACE, entries, complete_model_description(raw_description, placeholder, interface))
+    entries["modelDescription.xml"] = complete_model_description(raw_description, guid, interface)
+    dest = outdir / f"{interface.model_name}.fmu"
     write_fmu_zip(dest, entries)
     return dest
 
@@ -122,8 +129,13 @@ def build_all(outdir: str | Path) -> dict[str, Path]:
     -------
     dict[str, Path]
         Kind -> FMU path; ``{"python": .../CartilageContact.fmu,
-        "native": .../CartilageContactNative.fmu}``.
+        "native": .../CartilageContactNative.fmu,
+        "approach_python": .../CartilageContactApproach.fmu}``.
     """
     from .native_build import build_native_fmu  # noqa: PLC0415 - keeps this module free of the C toolchain
 
-    return {"python": build_python_fmu(outdir), "native": build_native_fmu(outdir)}
+    return {
+        "python": build_python_fmu(outdir),
+        "native": build_native_fmu(outdir),
+        "approach_python": build_python_fmu(outdir, APPROACH),
+    }

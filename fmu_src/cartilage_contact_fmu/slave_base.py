@@ -1,0 +1,458 @@
+"""What the two pythonfmu slaves share: registration, set/get, stepping, FMU state.
+
+Thin on purpose: every number comes from :mod:`cartilage_contact`.  A slave
+(:mod:`cartilage_contact_slave`, load in; :mod:`cartilage_contact_approach_slave`,
+approach in) subclasses :class:`ContactSlave` and names its interface
+(:mod:`cartilage_contact_fmu.interface`), its model (``ContactHistory`` or
+``ApproachHistory``: the same ``outputs(x)`` / ``step(x, h)`` shape), its state
+format and a few hooks; this module registers the variables of the interface
+(value reference = index), checks inputs, logs, and keeps the FMU state.
+
+Behaviour common to both (the README's "FMU semantics")
+--------------------------------------------------------
+* Outputs have direct feedthrough: they are computed lazily from
+  ``history.outputs(x)`` for the input x set last, so values read after
+  ``fmi2SetReal`` and before ``fmi2DoStep`` reflect it.
+* ``fmi2DoStep(t, h)`` holds the input on ``[t, t + h)``: ``history.step(x, h)``.
+* Refused calls (a non-finite input, a fixed parameter set after
+  initialization, a step size ``h <= 0`` or not finite, a
+  ``currentCommunicationPoint`` that is not the end of the last step, a value
+  reference that does not exist or is not settable, a state that is not this
+  FMU's, parameters refused at ``fmi2ExitInitializationMode``) log an error
+  naming the value and fail through :meth:`ContactSlave._fail`: the pythonfmu
+  0.7.0 wrapper turns a Python exception into ``fmi2Fatal`` (it has no path to
+  ``fmi2Error``), and ``_fail`` balances the wrapper's double release of the
+  slave object, which would otherwise crash the host at ``fmi2FreeInstance``.
+  A host gets a status that is not OK (fmpy raises), never a silently dropped
+  value or a truncated run.  The instance keeps its state; ``fmi2Reset``
+  recovers from refused parameters.
+* A step the model cannot take (history field not converged) returns
+  ``fmi2Discard`` with an error message: the master may retry a shorter step.
+* ``closed_form_only = true``: the first step whose input puts the zone inside
+  its largest extent turns ``valid`` false with one warning; with
+  ``stop_when_invalid = true`` that step is refused instead.
+* pythonfmu forwards log messages only when logging is on.
+
+The FMU state (``fmi2GetFMUstate`` / serialization, JSON tagged with
+``STATE_FORMAT``) holds the whole internal state: the input set last and held
+last, the parameters, the start time, the model's state and the warning flags.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+from typing import Any, NoReturn
+
+import numpy as np
+from cartilage_contact import ContactParameters
+from cartilage_contact.history_field import FieldError, FieldState
+from cartilage_contact.plausibility import nominal_strain
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from .interface import FmuInterface
+
+__all__ = ["ContactSlave", "field_from_dict", "field_to_dict", "finite"]
+
+_SETTABLE = (Fmi2Causality.input, Fmi2Causality.parameter)
+
+
+class ContactSlave(Fmi2Slave):
+    """What both pythonfmu slaves share (module docstring); a subclass sets the
+    class attributes and implements the hooks at the end of the class."""
+
+    #: The FMU's interface (:mod:`cartilage_contact_fmu.interface`).
+    INTERFACE: FmuInterface
+    #: Tag of the serialized FMU state (bumped when its layout changes).
+    STATE_FORMAT: str
+    #: Unit of the input, for messages.
+    INPUT_UNIT: str
+    #: Outputs while the parameters are invalid (before a successful initialization).
+    NO_CONTACT: Any
+
+    author = "CartilageContact project"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        interface = self.INTERFACE
+        self.modelName = interface.model_name
+        self._input_name = interface.input_name
+        self._x = 0.0
+        self._x_held = 0.0
+        self._par: dict[str, Any] = {v.name: v.start for v in interface.variables if v.causality == "parameter"}
+        self._real_parameters = tuple(
+            v.name for v in interface.variables if v.causality == "parameter" and v.type == "Real"
+        )
+        self._start_time = 0.0
+        self._history: Any = None
+        self._provisional: Any = None
+        self._out = None
+        self._input_warned = False
+        self._invalid_warned = False
+        for index, v in enumerate(interface.variables):
+            var = self._make_variable(v)
+            self.register_variable(var, nested=False)
+            if var.value_reference != index:  # pragma: no cover - guards the interface contract
+                raise RuntimeError(f"value reference of {v.name} is {var.value_reference}, expected {index}")
+        # getter tables for the fast get_real / get_boolean below
+        self._real_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Real)}
+        self._boolean_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Boolean)}
+        self._integer_getters = {vr: var.getter for vr, var in self.vars.items() if isinstance(var, Integer)}
+        settable = {vr: var for vr, var in self.vars.items() if var.causality in _SETTABLE}
+        self._real_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Real)}
+        self._boolean_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Boolean)}
+        self._integer_setters = {vr: var.setter for vr, var in settable.items() if isinstance(var, Integer)}
+
+    # ----------------------------------------------------------- registration
+    def _make_variable(self, v):
+        kwargs: dict[str, Any] = {
+            "causality": Fmi2Causality[v.causality],
+            "variability": Fmi2Variability[v.variability],
+            "description": v.description,
+        }
+        if v.initial is not None:
+            kwargs["initial"] = Fmi2Initial[v.initial]
+        name = v.name
+        if v.causality == "input":
+            getter, setter = (lambda: self._x), self._set_input
+        elif v.causality == "parameter":
+            getter = lambda name=name: self._par[name]  # noqa: E731
+            setter = lambda value, name=name: self._set_parameter(name, value)  # noqa: E731
+        elif name == "F_int":
+            getter, setter = self._F_int, None
+        elif name == "strain":
+            getter, setter = self._strain, None
+        elif name == "theta" or v.causality == "calculatedParameter":
+            getter, setter = (lambda name=name: self._constant(name)), None
+        else:  # outputs with feedthrough of the input
+            getter, setter = (lambda name=name: getattr(self._outputs(), name)), None
+        cls = {"Real": Real, "Boolean": Boolean, "Integer": Integer}[v.type]
+        return cls(name, getter=getter, setter=setter, **kwargs)
+
+    # ------------------------------------------------------------ set / get
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """As :meth:`Fmi2Slave.get_real`, through a table (called every step)."""
+        getters = self._real_getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            self._fail(f"fmi2GetReal: value reference {exc.args[0]} is not a Real of this FMU")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2GetReal failed: {exc!r}")
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        """As :meth:`Fmi2Slave.get_boolean`, through a table."""
+        getters = self._boolean_getters
+        try:
+            return [bool(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            self._fail(f"fmi2GetBoolean: value reference {exc.args[0]} is not a Boolean of this FMU")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2GetBoolean failed: {exc!r}")
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """As :meth:`Fmi2Slave.set_real`; a value reference that is not a
+        settable Real is refused through :meth:`_fail`."""
+        self._set_values(self._real_setters, vrs, values, "Real", float)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        """As :meth:`Fmi2Slave.set_boolean`, refusing what is not a settable Boolean."""
+        self._set_values(self._boolean_setters, vrs, values, "Boolean", bool)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        """As :meth:`Fmi2Slave.get_integer`, through a table."""
+        getters = self._integer_getters
+        try:
+            return [int(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            self._fail(f"fmi2GetInteger: value reference {exc.args[0]} is not an Integer of this FMU")
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        """As :meth:`Fmi2Slave.set_integer`, refusing what is not a settable Integer."""
+        self._set_values(self._integer_setters, vrs, values, "Integer", int)
+
+    def _set_values(self, setters: dict, vrs: list[int], values: list, kind: str, convert) -> None:
+        """fmi2Set<kind>: each value through its setter, converted; a value reference that is
+        not a settable variable of that type is refused through :meth:`_fail`."""
+        for vr, value in zip(vrs, values, strict=True):
+            setter = setters.get(vr)
+            if setter is None:
+                self._fail(f"fmi2Set{kind}: value reference {vr} is not a settable {kind} of this FMU")
+            setter(convert(value))
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self._fail("fmi2GetString: this FMU has no String variables")
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._fail("fmi2SetString: this FMU has no String variables")
+
+    def _fail(self, message: str) -> NoReturn:
+        """Log ``message`` as an error and fail the current FMI call.
+
+        pythonfmu 0.7.0's C wrapper turns a Python exception into
+        ``fmi2Fatal`` (its only non-OK status outside ``fmi2DoStep``), but on
+        the way it releases its references to the slave object, its class and
+        its log queue without forgetting them, and releases them again in
+        ``fmi2FreeInstance``/``fmi2Reset``: a plain ``raise`` makes the host
+        crash later (double free).  One extra reference to each of the three,
+        owned by nobody, balances that; if the wrapper ever stops releasing
+        twice, the cost is a small leak, never a crash.
+        """
+        self.log(message, Fmi2Status.error)
+        for obj in (self, type(self), self.log_queue):
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+        raise RuntimeError(message)
+
+    def _set_input(self, value: float) -> None:
+        if not math.isfinite(value):
+            self._fail(
+                f"{self._input_name} = {value!r} {self.INPUT_UNIT} is not finite: value refused "
+                f"(the input must be a finite number; {self._input_name} stays {self._x!r} {self.INPUT_UNIT})"
+            )
+        self._x = value
+        self._out = None
+
+    def _set_parameter(self, name: str, value: Any) -> None:
+        if self._history is not None:
+            self._fail(f"{name} is a fixed parameter: it cannot be set after initialization (value {value!r} refused)")
+        self._par[name] = value
+        self._provisional = None
+        self._out = None
+
+    def _new_history(self, par: dict[str, Any] | None = None, start_time: float | None = None, state: Any = None):
+        """The model for the parameters ``par`` (default: those set) from ``start_time``
+        (default: the experiment's); raises :class:`ParameterError` or
+        :class:`ValueError` naming a bad parameter."""
+        par = self._par if par is None else par
+        const = ContactParameters.from_fmi({name: par[name] for name in self._real_parameters}).derived()
+        return self._model(
+            const,
+            closed_form_only=par["closed_form_only"],
+            nodes=par["history_nodes"],
+            state=state,
+            time=self._start_time if start_time is None else start_time,
+        )
+
+    def _current_history(self):
+        """The model; before initialization a provisional one built from the
+        parameters set so far, ``None`` while they are invalid."""
+        history = self._history
+        if history is None:
+            history = self._provisional
+            if history is None:
+                try:
+                    history = self._provisional = self._new_history()
+                except ValueError:  # ParameterError included
+                    return None
+        return history
+
+    def _outputs(self):
+        out = self._out
+        if out is None:
+            history = self._current_history()
+            if history is None:
+                return self.NO_CONTACT
+            x = self._x
+            out = history.outputs(x)
+            reals = [value for value in out if isinstance(value, float)]
+            if not all(map(math.isfinite, reals)):
+                # an input so large that the outputs overflow: refuse the read
+                # (get_real/get_boolean turn this into an error naming it), never report inf
+                raise ValueError(
+                    f"the outputs are not finite with {self._input_name} = {x!r} {self.INPUT_UNIT}: "
+                    "input out of floating-point range"
+                )
+            self._out = out
+        return out
+
+    def _F_int(self) -> float:
+        history = self._current_history()
+        return 0.0 if history is None else history.closed.state.F_int
+
+    def _strain(self) -> float:
+        """Output ``strain``: the approach over the summed layer thickness."""
+        return nominal_strain(self._outputs().delta0, self._par["body1.h"] + self._par["body2.h"])
+
+    def _constant(self, name: str) -> float:
+        """A derived constant; 0 while the parameters are invalid (never NaN)."""
+        history = self._current_history()
+        return 0.0 if history is None else getattr(history.const, name)
+
+    # --------------------------------------------------------- FMI calls
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None):
+        self._start_time = float(start_time)
+        self._provisional = None
+        self._out = None
+
+    def exit_initialization_mode(self):
+        try:
+            history = self._new_history()
+        except ValueError as exc:  # ParameterError included
+            self._fail(f"initialization refused: {exc}")
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"initialization failed: {exc!r}")
+        self._history = history
+        self._provisional = None
+        self._out = None
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        history = self._history
+        if history is None:
+            self._fail("fmi2DoStep before a successful initialization: step refused")
+        if not (math.isfinite(step_size) and step_size > 0.0):  # FMI 2.0: communicationStepSize > 0
+            self._fail(
+                f"fmi2DoStep: communication step size {step_size!r} s is invalid (must be finite and > 0): step refused"
+            )
+        expected = history.closed.state.time
+        if not abs(current_time - expected) <= 1e-9 * (1.0 + abs(expected)):  # also refuses a NaN time
+            self._fail(
+                f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s, expected {expected!r} s "
+                "(the end of the last step): step refused"
+            )
+        try:
+            return self._do_step(history, current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - no exception may reach pythonfmu's wrapper (see _fail)
+            self.log(f"fmi2DoStep at t = {current_time!r} s failed: {exc!r}; step refused", Fmi2Status.error)
+            return False
+
+    def _do_step(self, history, current_time: float, step_size: float) -> bool:
+        x = self._x
+        name, unit = self._input_name, self.INPUT_UNIT
+        leaves_validity = history.closed_form_only and history.closed.state.valid and history.closed.shrinks(x)
+        if leaves_validity:
+            detail = f"applying {name} = {x!r} {unit} at t = {current_time!r} s {self._shrink_detail(history, x)}"
+            if self._par["stop_when_invalid"]:
+                self.log(f"{detail}; stop_when_invalid = true: step refused", Fmi2Status.error)
+                return False
+        try:
+            history.step(x, step_size)
+        except FieldError as exc:
+            self.log(f"at t = {current_time!r} s with {name} = {x!r} {unit}: {exc}; step refused", Fmi2Status.error)
+            return False
+        warning = self._input_warning(x, current_time)
+        if warning is None:
+            self._input_warned = False
+        elif not self._input_warned:
+            self._input_warned = True
+            self.log(warning, Fmi2Status.warning)
+        if leaves_validity and not self._invalid_warned:
+            self._invalid_warned = True
+            self.log(f"{detail}; valid = false from now on", Fmi2Status.warning)
+        self._x_held = x
+        self._out = None
+        return True
+
+    # -------------------------------------------------------------- FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        history = self._history
+        return {
+            "format": self.STATE_FORMAT,
+            "input": self._x,
+            "input_held": self._x_held,
+            "parameters": dict(self._par),
+            "start_time": self._start_time,
+            "initialized": history is not None,
+            "history": None if history is None else self._state_to_dict(history.state),
+            "input_warned": self._input_warned,
+            "invalid_warned": self._invalid_warned,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        fmt = self.STATE_FORMAT
+        if not isinstance(state, dict) or state.get("format") != fmt:
+            found = state.get("format") if isinstance(state, dict) else None
+            if isinstance(found, str) and found.startswith(fmt.rsplit("/", 1)[0] + "/"):
+                self._fail(
+                    f"fmi2SetFMUstate: an FMU state of format {found} (another version of this FMU) cannot be "
+                    f"restored: this FMU reads {fmt}, whose state also carries the unloading history"
+                )
+            reason = state.get("error", "") if isinstance(state, dict) else ""
+            self._fail(f"fmi2SetFMUstate: not a {fmt} FMU state {reason}".rstrip())
+        try:  # build everything first: a bad state leaves the instance as it was
+            par = dict(state["parameters"])
+            if set(par) != set(self._par):
+                raise ValueError(f"parameter names {sorted(par)}")
+            values = {name: float(state[name]) for name in ("input", "input_held", "start_time")}
+            if not all(map(math.isfinite, values.values())):
+                raise ValueError(f"non-finite input or start time {values}")
+            flags = {name: bool(state[name]) for name in ("input_warned", "invalid_warned")}
+            history = None
+            if state["initialized"]:
+                history = self._new_history(par, values["start_time"], self._state_from_dict(state["history"]))
+        except Exception as exc:  # noqa: BLE001 - see _fail
+            self._fail(f"fmi2SetFMUstate: invalid {fmt} FMU state: {exc!r}")
+        self._par = par
+        self._x, self._x_held, self._start_time = values["input"], values["input_held"], values["start_time"]
+        self._input_warned, self._invalid_warned = flags["input_warned"], flags["invalid_warned"]
+        self._history = history
+        self._provisional = None
+        self._out = None
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        # json writes floats with repr (exact round trip) and inf as Infinity
+        return json.dumps(state, sort_keys=True, allow_nan=True).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        # no exception may leave the slave (see _fail); a bad blob is refused by _set_fmu_state
+        try:
+            decoded = json.loads(state.decode("utf-8"))
+        except ValueError as exc:
+            return {"format": None, "error": f"(undecodable: {exc})"}
+        if not isinstance(decoded, dict):
+            return {"format": None, "error": "(not a JSON object)"}
+        return decoded
+
+    # ----------------------------------------------------------------- hooks
+    def _model(self, const, *, closed_form_only: bool, nodes: int, state: Any, time: float):
+        """The model object (``ContactHistory`` / ``ApproachHistory``)."""
+        raise NotImplementedError
+
+    def _shrink_detail(self, history, x: float) -> str:
+        """How applying x shrinks the zone (for the closed_form_only messages)."""
+        raise NotImplementedError
+
+    def _input_warning(self, x: float, time: float) -> str | None:
+        """A warning for an input held at ``time`` (once per stretch), or None."""
+        return None
+
+    def _state_to_dict(self, state: Any) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def _state_from_dict(self, data: dict[str, Any]) -> Any:
+        raise NotImplementedError
+
+
+# -- FMU state helpers shared by the slaves ----------------------------------------------
+def finite(name: str, value: Any) -> float:
+    """``value`` as a float; :class:`ValueError` naming it when not finite."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"state value {name} = {value!r} is not finite")
+    return value
+
+
+def field_to_dict(field: FieldState | None) -> dict[str, Any] | None:
+    """The JSON-ready form of a history field (floats exact through repr)."""
+    return None if field is None else {"dr": field.dr, "I": field.I.tolist(), "P": field.P.tolist()}
+
+
+def field_from_dict(raw: dict[str, Any] | None) -> FieldState | None:
+    """Inverse of :func:`field_to_dict`; a field that is not finite (or a negative
+    pressure, history or spacing) raises :class:`ValueError` naming it."""
+    if raw is None:
+        return None
+    dr = finite("dr", raw["dr"])
+    I = np.array(raw["I"], dtype=float)  # noqa: E741
+    P = np.array(raw["P"], dtype=float)
+    for name, arr in (("I", I), ("P", P)):
+        if arr.ndim != 1 or not np.isfinite(arr).all() or (arr < 0.0).any():
+            raise ValueError(f"history field {name} must be a list of finite values >= 0")
+    if dr < 0.0 or I.shape != P.shape:
+        raise ValueError(f"history field dr = {dr!r} < 0 or I and P of different lengths")
+    return FieldState(dr, I, P)
