@@ -127,7 +127,7 @@ CASES = {
     "load csv time not increasing": (
         {"l.csv": "# my load\ntime,F\n0,0\n2,100\n1,200\n"},
         [*SIM, *GOOD_P, "--load", "csv:l.csv"],
-        ["l.csv, line 5", "time = 1.0 must be greater than the previous time 2.0"],
+        ["l.csv, line 5", "time = 1.0 must not be less than the previous time 2.0"],
     ),
     "load csv not from 0": (
         {"l.csv": "time,F\n1,0\n2,100\n"},

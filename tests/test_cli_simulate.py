@@ -15,7 +15,7 @@ from cartilage_contact_cli.presets import PRESETS
 from cli_support import csv_header, png_size, read_csv
 
 pytest_plugins = ("cli_fixtures",)
-COLUMNS = ["time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid", "unloading"]
+COLUMNS = ["time", "F", "a", "b", "theta", "delta0", "p_max", "contact_area", "strain", "valid", "unloading"]
 
 
 def direct_run(params: ContactParameters, times: np.ndarray, loads: np.ndarray) -> dict[str, np.ndarray]:
@@ -27,6 +27,8 @@ def direct_run(params: ContactParameters, times: np.ndarray, loads: np.ndarray) 
         for k, v in (("time", t), ("F", F), ("a", o.a), ("b", o.b), ("delta0", o.delta0), ("p_max", o.p_max)):
             out[k].append(v)
         out["contact_area"].append(o.contact_area)
+        out["theta"].append(params.derived().theta)
+        out["strain"].append(o.delta0 / (params.body1_h + params.body2_h))
         out["valid"].append(1.0 if o.valid else 0.0)
         out["unloading"].append(1.0 if o.unloading else 0.0)
         if n + 1 < len(times):

@@ -23,7 +23,9 @@ from scipy.integrate import quad
 
 pytest_plugins = ("cli_fixtures",)
 
-COLUMNS = ["time", "F", "delta0", "a", "b", "theta", "p_max", "contact_area", "load_error"]
+# the columns of simulate (same names and order), then load_error
+COLUMNS = ["time", "F", "a", "b", "theta", "delta0", "p_max", "contact_area", "strain", "valid", "unloading"]
+COLUMNS += ["load_error"]
 F0, STOP, DT, GRID = 1000.0, 1000.0, 250.0, 40
 
 
@@ -108,6 +110,9 @@ def test_same_numbers_as_a_direct_call(symmetric_run):
         "p_max": [r.p_max for r in results],
         "contact_area": [r.geometry.area for r in results],
         "load_error": [r.load_error for r in results],
+        "strain": [r.delta0 / (params.body1_h + params.body2_h) for r in results],
+        "valid": [1.0] * len(results),
+        "unloading": [0.0] * len(results),  # a step load: K F grows
     }
     for name in COLUMNS:
         assert_allclose(cols[name], direct[name], rtol=1e-13, atol=1e-300, err_msg=f"column {name}")
@@ -132,7 +137,9 @@ def test_help(cli):
     assert proc.returncode == 0
     for option in ("--params", "--load", "--stop", "--dt", "--grid", "--gap", "--csv", "--plot"):
         assert option in proc.stdout
-    assert "time,F,delta0,a,b,theta,p_max,contact_area,load_error" in proc.stdout
+    assert "time,F,a,b,theta,delta0,p_max,contact_area,strain,valid,unloading, then load_error" in " ".join(
+        proc.stdout.split()
+    )
 
 
 def _offset_gap(path):
@@ -187,4 +194,7 @@ def test_progress_bar_and_no_progress(cli):
     assert proc.returncode == 0, proc.stderr
     assert "solve:" in proc.stderr and "/501" in proc.stderr, proc.stderr
     proc = cli(*args, "--no-progress")
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    # only the model's assumption warnings (knee_medial at 1500 N leaves small strain), no bar
+    lines = proc.stderr.splitlines()
+    assert lines and all(x.startswith("cartilage-contact solve: warning: ") for x in lines), proc.stderr

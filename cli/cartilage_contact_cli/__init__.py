@@ -11,6 +11,12 @@ __all__ = ["main"]
 
 def main(argv=None) -> int:
     """Entry point of ``cartilage-contact``; returns the exit status."""
-    from .cli import main as _main  # noqa: PLC0415 (keep ``import`` light)
+    try:
+        from .cli import main as _main  # noqa: PLC0415 (keep ``import`` light)
 
-    return _main(argv)
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C before the command's own handler is in place
+        import sys  # noqa: PLC0415
+
+        print("\ncartilage-contact: interrupted", file=sys.stderr)
+        return 130

@@ -1,9 +1,14 @@
 """``cartilage-contact``: build, simulate, draw pressure maps, sweep, run the numerical
 solver, list presets.
 
-Exit status: 0 on success, 2 on bad input (nothing is written then), 1 when the FMU
-refuses a step (the rows up to it are written) or the numerical solver fails (nothing
-is written).
+Exit status: 0 on success, 2 on bad input or an FMU that cannot be built here (nothing
+is written then), 1 when the FMU refuses a step (the rows up to it are written) or the
+numerical solver fails (nothing is written), 130 on Ctrl-C and 128 + N on signal N
+(SIGTERM: 143; no output file is left half-written, no temporary file left behind).
+
+Warnings (the FMU's log, the model's assumptions left by a run:
+:mod:`cartilage_contact.plausibility`) go to stderr as
+``cartilage-contact COMMAND: warning: ...``.
 """
 
 from __future__ import annotations
@@ -17,18 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import BuildError, InputError, number, plural
 
 __all__ = ["main", "build_parser"]
 
-PARAMS_HELP = "preset name (see 'cartilage-contact presets') or TOML/JSON file keyed by FMI names, SI units"
+PARAMS_HELP = (
+    "'default', a preset name (see 'cartilage-contact presets') or a .toml/.json file keyed by FMI names, SI units"
+)
+SET_HELP = "override one parameter of P, e.g. --set body1.h=2.2e-3 (repeatable; SI units, inf = flat)"
 LOAD_HELP = "step:F0 | ramp:F1:T1 (0 to F1 over T1 s, then held) | csv:FILE (columns time,F)"
 
 
 def _positive(name: str, value: float, allow_zero: bool = False) -> float:
     if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
         rule = ">= 0" if allow_zero else "> 0"
-        raise InputError(f"{name} = {value!r} must be finite and {rule}")
+        raise InputError(f"{name} = {number(value)} must be finite and {rule}")
     return value
 
 
@@ -37,7 +45,7 @@ def _stop_and_dt(args: argparse.Namespace) -> tuple[float, float]:
     stop = _positive("--stop", args.stop)
     dt = _positive("--dt", args.dt)
     if dt > stop:
-        raise InputError(f"--dt = {dt!r} must not exceed --stop = {stop!r}")
+        raise InputError(f"--dt = {number(dt)} must not exceed --stop = {number(stop)}")
     return stop, dt
 
 
@@ -52,6 +60,47 @@ def _out_path(option: str, value: str | None, suffix: str | None = None) -> Path
     if suffix and path.suffix.lower() != suffix:
         raise InputError(f"{option} {value!r}: expected a {suffix} file name")
     return path
+
+
+def _warn(command: str, text: str) -> None:
+    """A warning on stderr, prefixed like the error messages."""
+    print(f"cartilage-contact {command}: warning: {text}", file=sys.stderr)
+
+
+def _parameters(args: argparse.Namespace):
+    """``--params`` with the ``--set`` overrides."""
+    from .inputs import load_parameters, parse_overrides  # noqa: PLC0415
+
+    return load_parameters(args.params, parse_overrides(getattr(args, "set", None)))
+
+
+def _plausibility(command: str, params, time, F, a, b, delta0, theta=0.0, geometry: bool = True) -> None:
+    """Warn about each assumption of the model the run leaves
+    (:func:`cartilage_contact.plausibility.check_run`; without ``geometry``, when a
+    height grid replaces the radii, the contact size is not checked against them)."""
+    from cartilage_contact import plausibility as pl  # noqa: PLC0415
+
+    if geometry:
+        findings = pl.check_run(params, time, F, a, b, delta0, theta)
+    else:
+        findings = [
+            *pl.check_parameters(params),
+            *pl.check_load(F, time),
+            *pl.check_strain(delta0, params.body1_h + params.body2_h, time),
+        ]
+    for finding in findings:
+        _warn(command, finding.message())
+
+
+def _load_end_warning(command: str, load, stop: float) -> None:
+    from .inputs import TableLoad  # noqa: PLC0415
+
+    if isinstance(load, TableLoad) and load.time[-1] < stop:
+        _warn(
+            command,
+            f"the load file {load.path} ends at t = {load.time[-1]:g} s, before --stop = {stop:g} s; "
+            f"its last value F = {load.F[-1]:g} N is held to the end",
+        )
 
 
 def _progress(total: int, desc: str, enabled: bool):
@@ -76,11 +125,29 @@ def _progress(total: int, desc: str, enabled: bool):
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from cartilage_contact_fmu.build import build_all  # noqa: PLC0415
+    from cartilage_contact_fmu import build  # noqa: PLC0415
 
-    for kind, path in build_all(args.outdir).items():
-        print(f"{kind}: {path}")
+    outdir = _out_dir(args.outdir)
+    # the pythonfmu FMU first (no compiler needed), then every FMU build_all knows
+    try:
+        python = build.build_python_fmu(outdir)
+    except (RuntimeError, OSError) as exc:
+        raise BuildError(f"cannot build the pythonfmu FMU: {exc}") from None
+    print(f"python: {python}")
+    try:
+        built = build.build_all(outdir)
+    except (RuntimeError, OSError) as exc:
+        raise BuildError(f"cannot build the native FMU here: {exc} ({python} was written)") from None
+    for kind, path in built.items():
+        if kind != "python":
+            print(f"{kind}: {path}")
     return 0
+
+
+def _out_dir(path: Path) -> Path:
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--outdir {str(path)!r} is a file; give a folder")
+    return path
 
 
 # ----------------------------------------------------------------------------- simulate
@@ -89,10 +156,10 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace  # noqa: PLC0415
 
-    from .inputs import load_parameters, parse_load  # noqa: PLC0415
-    from .simulate import FMUStepError, communication_points, ensure_fmu, run_fmu, write_csv  # noqa: PLC0415
+    from .inputs import parse_load  # noqa: PLC0415
+    from .simulate import FMUError, FMUStepError, communication_points, ensure_fmu, run_fmu, write_csv  # noqa: PLC0415
 
-    pset = load_parameters(args.params)
+    pset = _parameters(args)
     if args.closed_form_only:
         pset = replace(pset, closed_form_only=True)
     load = parse_load(args.load)
@@ -117,20 +184,32 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if compare_csv is not None and compare_csv.resolve() == csv_path.resolve():
         raise InputError(f"--compare-csv {args.compare_csv!r} is the --csv file too; give another name")
     fmu_path = ensure_fmu(args.fmu, log=lambda m: print(m, file=sys.stderr))
+    _load_end_warning("simulate", load, stop)
     bar, update = _progress(2 * n if compare else n, "simulate", not args.no_progress)
     status = 0
     continued = None
+
+    def fmu_log(status: str, message: str, run: str = "") -> None:
+        # errors are the reason of a refused step: reported with the refusal
+        if status != "error":
+            _warn("simulate", f"FMU{run}: {message}" if status == "warning" else f"FMU{run} ({status}): {message}")
+
     try:
         try:
-            result = run_fmu(fmu_path, pset, load, stop, dt, progress=update)
+            result = run_fmu(fmu_path, pset, load, stop, dt, progress=update, log=fmu_log)
         except FMUStepError as exc:
             print(f"cartilage-contact simulate: {exc}", file=sys.stderr)
             result = exc.result
             status = 1
+        except FMUError as exc:
+            print(f"cartilage-contact simulate: {exc}", file=sys.stderr)
+            return 1
         if compare:
             # the closed form continued through the same load case: flagged, never refused
             closed = replace(pset, closed_form_only=True, stop_when_invalid=False)
-            continued = run_fmu(fmu_path, closed, load, stop, dt, progress=update)
+            continued = run_fmu(
+                fmu_path, closed, load, stop, dt, progress=update, log=lambda s, m: fmu_log(s, m, " (--compare run)")
+            )
     finally:
         if bar is not None:
             bar.close()
@@ -144,15 +223,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         title = f"{pset.source}: {load.describe()}\n{mode}, communication step {dt:g} s, {args.fmu} FMU through fmpy"
         plot_simulation(result.columns, png_path, title, compare=continued.columns if args.compare else None)
     cols = result.columns
+    _plausibility("simulate", pset.params, cols["time"], cols["F"], cols["a"], cols["b"], cols["delta0"], cols["theta"])
     invalid = int(np.count_nonzero(~cols["valid"]))
     unloading = int(np.count_nonzero(cols["unloading"]))
     notes = []
     if invalid:
-        notes.append(f"valid = false at {invalid} points")
+        notes.append(f"valid = false at {plural(invalid, 'point')}")
     if unloading:
-        notes.append(f"unloading at {unloading} points")
+        notes.append(f"unloading at {plural(unloading, 'point')}")
     print(
-        f"{len(result)} rows to {csv_path}; at t = {cols['time'][-1]:g} s: a = {cols['a'][-1]:.6g} m, "
+        f"{plural(len(result), 'row')} to {csv_path}; at t = {cols['time'][-1]:g} s: a = {cols['a'][-1]:.6g} m, "
         f"b = {cols['b'][-1]:.6g} m, p_max = {cols['p_max'][-1]:.6g} Pa" + "".join(f"; {x}" for x in notes)
     )
     if continued is not None:
@@ -191,17 +271,24 @@ def field_load_path(load):
         return pf.ramp_hold_load(load.F1, load.T1)
     if np.any(load.F < 0.0):
         i = int(np.argmax(load.F < 0.0))
-        raise InputError(f"{load.path}: sample {i + 1} has F = {load.F[i]!r} < 0; the pressure field needs F >= 0")
-    return pf.SampledLoad(load.time, load.F, "linear")
+        raise InputError(
+            f"{load.path}, line {load.line(i)}: F = {number(load.F[i])} < 0; the pressure field needs F >= 0"
+        )
+    # a jump (a repeated time) as a ramp over one ulp of time: the same history to rounding
+    times = load.time.copy()
+    for i in range(1, times.size):
+        if times[i] <= times[i - 1]:
+            times[i] = np.nextafter(times[i - 1], np.inf)
+    return pf.SampledLoad(times, load.F, "linear")
 
 
 def cmd_field(args: argparse.Namespace) -> int:
     from cartilage_contact import contact_state  # noqa: PLC0415
     from cartilage_contact.pressure_field import PressureField  # noqa: PLC0415
 
-    from .inputs import load_parameters, parse_load, parse_times  # noqa: PLC0415
+    from .inputs import parse_load, parse_times  # noqa: PLC0415
 
-    pset = load_parameters(args.params)
+    pset = _parameters(args)
     load = parse_load(args.load)
     times = parse_times(args.times)
     if len(times) > 6:
@@ -228,6 +315,18 @@ def cmd_field(args: argparse.Namespace) -> int:
     from .plotting import plot_field  # noqa: PLC0415
 
     plot_field(pressure, semi_axes, times, png_path, f"{pset.source}: {load.describe()}; P(x1, x2, t), eq. (8.12)")
+    _load_end_warning("field", load, max(times))
+    states = [contact_state(float(load.force(t)) + const.chi * float(load.integral(t)), const) for t in times]
+    _plausibility(
+        "field",
+        pset.params,
+        times,
+        load.force(np.asarray(times)),
+        [float(st.a) for st in states],
+        [float(st.b) for st in states],
+        [float(st.delta0) for st in states],
+        const.theta,
+    )
     for t in times:
         a, b = semi_axes(t)
         print(f"t = {t:g} s: a = {a:.6g} m, b = {b:.6g} m, P(0, 0) = {float(field.pressure(0.0, 0.0, t)):.6g} Pa")
@@ -239,10 +338,10 @@ def cmd_field(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .inputs import load_parameters, parse_load  # noqa: PLC0415
+    from .inputs import parse_load  # noqa: PLC0415
     from .sweep import SweepGrid, parse_vary, run_sweep  # noqa: PLC0415
 
-    pset = load_parameters(args.params)
+    pset = _parameters(args)
     load = parse_load(args.load)
     T = _positive("--at", args.at, allow_zero=True)
     if not args.vary:
@@ -264,7 +363,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     bar, update = _progress(grid.size, "sweep", not args.no_progress)
     t0 = _time.perf_counter()
     try:
-        kept = run_sweep(pset, load, T, varies, csv_path, keep=("p_max",), progress=update)
+        kept, findings = run_sweep(pset, load, T, varies, csv_path, keep=("p_max",), progress=update, check=True)
     finally:
         if bar is not None:
             bar.close()
@@ -275,9 +374,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         title = f"{pset.source}: {load.describe()}; p_max at t = {T:g} s"
         labels = [_label(name) for name in names]
         plot_sweep(labels, [v.values for v in varies], [v.log for v in varies], kept["p_max"], png_path, title)
+    _load_end_warning("sweep", load, T)
+    for text in findings:
+        _warn("sweep", text)
     p = kept["p_max"]
     print(
-        f"{grid.size} parameter sets to {csv_path} in {elapsed:.3g} s; p_max at t = {T:g} s from "
+        f"{plural(grid.size, 'parameter set')} to {csv_path} in {elapsed:.3g} s; p_max at t = {T:g} s from "
         f"{p.min():.6g} to {p.max():.6g} Pa"
     )
     return 0
@@ -293,6 +395,22 @@ def _label(name: str) -> str:
 
 
 # ----------------------------------------------------------------------------- solve
+
+#: CSV header of ``solve``: the columns of ``simulate`` (``RESULT_COLUMNS``), then ``load_error``.
+SOLVE_COLUMNS = (
+    "time",
+    "F",
+    "a",
+    "b",
+    "theta",
+    "delta0",
+    "p_max",
+    "contact_area",
+    "strain",
+    "valid",
+    "unloading",
+    "load_error",
+)
 
 #: Limits of ``solve``: grid intervals along the longer side, and time steps per run.
 SOLVE_GRID_RANGE = (8, 4096)
@@ -310,15 +428,32 @@ def _grid_intervals(text: str) -> int:
     return n
 
 
+def _gap_file_has_rows(spec: str) -> None:
+    """Refuse a CSV height grid with no header or no data line before the reader sees it."""
+    path = Path(spec)
+    if not path.is_file() or path.suffix.lower() == ".npz":
+        return
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"--gap {spec}: cannot read the file ({exc})") from None
+    lines = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"--gap {spec}: empty file; expected a header line 'x1,x2,phi' and one row per grid point")
+    if len(lines) == 1:
+        raise InputError(f"--gap {spec}: no data after the header line; expected one row per grid point")
+
+
 def _gap_grid(spec: str):
     """``--gap FILE`` -> ``(x1, x2, phi)`` [m], checked as the solver will use it."""
     from cartilage_contact import solve as engine  # noqa: PLC0415
     from cartilage_contact.numerical_solver import gap_from_height_grid  # noqa: PLC0415
 
+    _gap_file_has_rows(spec)
     try:
         x1, x2, phi = engine.read_gap(spec)
         gap_from_height_grid(x1, x2, phi)
-    except ValueError as exc:  # engine.InputError is a ValueError
+    except (ValueError, IndexError, KeyError, OSError, EOFError) as exc:  # engine.InputError is a ValueError
         text = str(exc)
         raise InputError(text if text.startswith("--gap") else f"--gap {spec}: {text}") from None
     if not (x1[0] < 0.0 < x1[-1] and x2[0] < 0.0 < x2[-1]):
@@ -326,13 +461,47 @@ def _gap_grid(spec: str):
     return x1, x2, phi
 
 
+def solve_columns(results, params) -> dict[str, np.ndarray]:
+    """The columns :data:`SOLVE_COLUMNS` of the solver's results: the columns of
+    ``simulate`` (same names, order and meaning) and ``load_error``.
+
+    ``valid`` is 1 throughout (the solver is the thin-layer model for any history);
+    ``unloading`` is 1 where ``K F = F + chi int F`` (the load linear between the time
+    nodes, so the trapezoidal integral is exact) is below its largest value so far,
+    the FMUs' definition (relative tolerance 1e-12).
+    """
+    from .simulate import clean_times  # noqa: PLC0415
+
+    const = params.derived()
+    t = np.array([r.time for r in results], dtype=float)
+    F = np.array([r.F for r in results], dtype=float)
+    pos = np.maximum(F, 0.0)
+    F_int = np.concatenate(([0.0], np.cumsum(0.5 * (pos[1:] + pos[:-1]) * np.diff(t))))
+    KF = pos + const.chi * F_int
+    delta0 = np.array([r.delta0 for r in results], dtype=float)
+    return {
+        "time": clean_times(t, float(t[-1])),
+        "F": F,
+        "a": np.array([r.geometry.a for r in results], dtype=float),
+        "b": np.array([r.geometry.b for r in results], dtype=float),
+        "theta": np.array([r.geometry.theta for r in results], dtype=float),
+        "delta0": delta0,
+        "p_max": np.array([r.p_max for r in results], dtype=float),
+        "contact_area": np.array([r.geometry.area for r in results], dtype=float),
+        "strain": delta0 / (params.body1_h + params.body2_h),
+        "valid": np.ones(t.size, dtype=bool),
+        "unloading": KF < np.maximum.accumulate(KF) * (1.0 - 1e-12),
+        "load_error": np.array([r.load_error for r in results], dtype=float),
+    }
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from cartilage_contact import solve as engine  # noqa: PLC0415
     from cartilage_contact.numerical_solver import SolverError  # noqa: PLC0415
 
-    from .inputs import load_parameters, parse_load  # noqa: PLC0415
+    from .inputs import parse_load  # noqa: PLC0415
 
-    pset = load_parameters(args.params)
+    pset = _parameters(args)
     load = parse_load(args.load)
     stop, dt = _stop_and_dt(args)
     if stop / dt > SOLVE_MAX_STEPS:
@@ -341,6 +510,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     gap = _gap_grid(args.gap) if args.gap else None
     csv_path = _out_path("--csv", args.csv)
     png_path = _out_path("--plot", args.plot, ".png")
+    _load_end_warning("solve", load, stop)
     t0 = _time.perf_counter()
     bar = None if args.no_progress else engine.NodeProgress.create("solve")
     try:
@@ -354,30 +524,37 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     elapsed = _time.perf_counter() - t0
-    with open(csv_path, "w", newline="", encoding="utf-8") as fh:
-        engine.write_csv(results, fh)
+    cols = solve_columns(results, pset.params)
+    from .outfiles import atomic_output  # noqa: PLC0415
+    from .simulate import format_rows  # noqa: PLC0415
+
+    with atomic_output(csv_path) as fh:
+        fh.write(",".join(SOLVE_COLUMNS) + "\n")
+        fh.writelines(format_rows(cols, SOLVE_COLUMNS))
     if png_path is not None:
         from .plotting import plot_simulation  # noqa: PLC0415
 
-        cols = {
-            "time": np.array([r.time for r in results]),
-            "F": np.array([r.F for r in results]),
-            "a": np.array([r.geometry.a for r in results]),
-            "b": np.array([r.geometry.b for r in results]),
-            "delta0": np.array([r.delta0 for r in results]),
-            "p_max": np.array([r.p_max for r in results]),
-            "valid": np.ones(len(results), dtype=bool),
-        }
         gap_text = f"gap {Path(args.gap).name}" if args.gap else "paraboloid gap"
         title = (
             f"{pset.source}: {load.describe()}\nnumerical solver, {gap_text}, grid {grid.n1} x {grid.n2}, dt {dt:g} s"
         )
         plot_simulation(cols, png_path, title)
+    _plausibility(
+        "solve",
+        pset.params,
+        cols["time"],
+        cols["F"],
+        cols["a"],
+        cols["b"],
+        cols["delta0"],
+        cols["theta"],
+        geometry=gap is None,
+    )
     last = results[-1]
     loaded = [r for r in results if r.F > 0.0]
     worst = max((r.load_error for r in loaded), default=0.0)
     print(
-        f"{len(results)} rows to {csv_path} ({grid.n1} x {grid.n2} grid on {2e3 * grid.L1:.4g} x "
+        f"{plural(len(results), 'row')} to {csv_path} ({grid.n1} x {grid.n2} grid on {2e3 * grid.L1:.4g} x "
         f"{2e3 * grid.L2:.4g} mm, {elapsed:.3g} s); at t = {last.time:g} s: a = {last.geometry.a:.6g} m, "
         f"b = {last.geometry.b:.6g} m, theta = {last.geometry.theta:.4g} rad, p_max = {last.p_max:.6g} Pa; "
         f"largest load_error {worst:.2g}"
@@ -385,7 +562,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     few = min(loaded, key=lambda r: r.contact_nodes, default=None)
     if few is not None and few.contact_nodes < 10:
         print(
-            f"cartilage-contact solve: note: only {few.contact_nodes} grid nodes in contact at t = {few.time:g} s; "
+            f"cartilage-contact solve: note: only {plural(few.contact_nodes, 'grid node')} in contact at "
+            f"t = {few.time:g} s; "
             "the contact region is under-resolved: raise --grid",
             file=sys.stderr,
         )
@@ -418,6 +596,7 @@ def build_parser() -> argparse.ArgumentParser:
         "pressure maps, parameter sweeps, a numerical solver.  SI units throughout.",
         epilog="Exit status 2: bad input (nothing written).  See docs/readme_cli.md.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("build", help="build the FMU(s), as build_fmu.py", description="Build every FMU of the project.")
@@ -429,11 +608,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a load case through the FMU with fmpy, write a CSV (and a figure)",
         description="Run a load case through the FMU (fmpy, FMI 2.0 co-simulation).  At each communication "
         "point t_n = n dt the load F(t_n) is set, the outputs read and the load held over the step.  "
-        "CSV columns: time,F,a,b,delta0,p_max,contact_area,valid,unloading (SI; flags 0/1).  The FMU follows the "
+        "CSV columns: time,F,a,b,theta,delta0,p_max,contact_area,strain,valid,unloading (SI; flags 0/1).  The FMU "
+        "follows the "
         "thin-layer model through unloading (valid stays 1, unloading = 1 where K F = F + chi int F is below its "
         "largest value so far); --closed-form-only continues the closed form instead, flagged by valid = 0.",
     )
     p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help=SET_HELP)
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--stop", required=True, type=float, metavar="T", help="stop time [s]")
     p.add_argument("--dt", required=True, type=float, metavar="H", help="communication step [s]")
@@ -467,6 +648,7 @@ def build_parser() -> argparse.ArgumentParser:
         "along x1 and x2 (a along x1).  CSV loads are interpolated linearly between samples.",
     )
     p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help=SET_HELP)
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--times", required=True, metavar="t1,t2,...", help="times [s], comma-separated (at most 6)")
     p.add_argument("--png", required=True, metavar="OUT", help="output figure (.png)")
@@ -481,6 +663,7 @@ def build_parser() -> argparse.ArgumentParser:
         "between its samples (the FMU with the samples as communication points).",
     )
     p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help=SET_HELP)
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--at", required=True, type=float, metavar="T", help="time of evaluation [s]")
     p.add_argument(
@@ -502,12 +685,14 @@ def build_parser() -> argparse.ArgumentParser:
         "equilibrium int P dA = F(t) (eq. (1.14)); the load is linear between nodes and the contact zone may "
         "shrink.  The grid is sized from the closed-form ellipse of the largest K F (enlarged if the contact "
         "reaches its border) or, with --gap, is the largest rectangle centred on the origin inside the height "
-        "grid (the radii in P are then unused; the layers still are).  CSV columns: "
-        "time,F,delta0,a,b,theta,p_max,contact_area,load_error (SI; a, b, theta of the ellipse fitted to the "
-        "contact region, load_error the relative equilibrium residual).  Exit status 1: the solver failed "
+        "grid (the radii in P are then unused; the layers still are).  CSV columns: those of simulate, "
+        "time,F,a,b,theta,delta0,p_max,contact_area,strain,valid,unloading, then load_error (SI; a, b, theta of "
+        "the ellipse with the contact region's second moments, valid always 1, unloading where K F is below its "
+        "largest value so far, load_error the relative equilibrium residual).  Exit status 1: the solver failed "
         "(nothing written).",
     )
     p.add_argument("--params", required=True, metavar="P", help=PARAMS_HELP)
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help=SET_HELP)
     p.add_argument("--load", required=True, metavar="L", help=LOAD_HELP)
     p.add_argument("--stop", required=True, type=float, metavar="T", help="stop time [s]")
     p.add_argument("--dt", required=True, type=float, metavar="H", help="time step [s]")
@@ -528,22 +713,63 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "presets",
         help="list the parameter presets and their sources",
-        description="List the parameter presets, one line each, with the sources of their numbers.",
+        description="List the parameter presets: for each its name and summary, then the sources of its numbers, "
+        "one per indented line.",
     )
     p.add_argument("--values", action="store_true", help="also print each preset's parameter values")
     p.set_defaults(func=cmd_presets)
     return parser
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+
+    try:
+        return version("cartilage-contact")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+#: Options whose value may start with '-' (``--times -1,5``): argparse would take it
+#: for an option; :func:`_join_option_values` writes them as ``--times=-1,5``.
+VALUE_OPTIONS = ("--times", "--load", "--set", "--vary", "--at", "--stop", "--dt", "--grid", "--params")
+
+
+def _join_option_values(argv: list[str]) -> list[str]:
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in VALUE_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-") and argv[i + 1] != "--":
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status."""
+    from .outfiles import Terminated, install_signal_handlers  # noqa: PLC0415
+
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_option_values(list(sys.argv[1:] if argv is None else argv)))
+    install_signal_handlers()
     try:
         return int(args.func(args))
     except InputError as exc:
         print(f"cartilage-contact {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BuildError as exc:
+        print(f"cartilage-contact {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\ncartilage-contact {args.command}: interrupted (no output file left half-written)", file=sys.stderr)
+        return 130
+    except Terminated as exc:
+        print(f"cartilage-contact {args.command}: stopped by signal {exc.signum}", file=sys.stderr)
+        return 128 + exc.signum
     except BrokenPipeError:
         # the reader went away (`cartilage-contact presets | head`): stop quietly, as cat does
         devnull = os.open(os.devnull, os.O_WRONLY)

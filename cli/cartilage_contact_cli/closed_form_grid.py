@@ -77,7 +77,8 @@ def evaluate_at(const: DerivedConstants, load: StepLoad | RampLoad | TableLoad, 
         valid = np.ones(chi.shape, dtype=bool)
     else:
         F = float(load.force(T))
-        F_int, P, valid = held_history(const, load.time, load.F, T, F)
+        times, loads = load.held_samples()  # at a jump (a repeated time) the FMU sees the later value
+        F_int, P, valid = held_history(const, times, loads, T, F)
     KF = max(F, 0.0) + chi * F_int
     if F <= 0.0:
         zero = np.zeros(chi.shape)

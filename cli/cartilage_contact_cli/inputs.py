@@ -1,6 +1,7 @@
 """Reading what the user gives the command line: parameter sets and load histories.
 
-Parameters ``P`` are a preset name (:mod:`.presets`) or a TOML/JSON file keyed by
+Parameters ``P`` are ``default`` (the model's defaults), a preset name (:mod:`.presets`)
+or a TOML (``.toml``) or JSON (``.json``) file keyed by
 the FMU's parameter names (the README's table of FMU variables: ``body1.h =
 2.2e-3``, SI units, and the mode switches ``stop_when_invalid``,
 ``closed_form_only``, ``history_nodes``); keys left out keep the defaults of
@@ -26,7 +27,7 @@ import tomllib
 from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters, ParameterError
 from cartilage_contact.history_field import DEFAULT_NODES, MAX_NODES, MIN_NODES
 
-from .errors import InputError, closest
+from .errors import InputError, closest, number
 
 __all__ = [
     "PARAMETER_KEYS",
@@ -37,6 +38,7 @@ __all__ = [
     "Load",
     "load_parameters",
     "parameters_from_mapping",
+    "parse_overrides",
     "parse_load",
     "parse_times",
 ]
@@ -201,13 +203,13 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
                 raise InputError(f"{loc(key)}: {key} = {value!r} must be even and from {MIN_NODES} to {MAX_NODES}")
             nodes = value
             continue
-        number = _as_number(value)
-        if number is None:
+        numeric = _as_number(value)
+        if numeric is None:
             raise InputError(
                 f"{loc(key)}: {key} = {value!r} is not a number "
                 "(SI units; a flat surface is inf in TOML, Infinity in JSON)"
             )
-        kwargs[_FIELD[key]] = number
+        kwargs[_FIELD[key]] = numeric
     params = ContactParameters(**kwargs)
     try:
         params.derived()  # the complete check: validate(), misaligned curvatures, representable constants
@@ -215,31 +217,34 @@ def parameters_from_mapping(values: dict[str, object], where: str, text: str | N
         names = [k for k in FMI_PARAMETER_NAMES if k in exc.name]
         lines = [str(_key_line(text, k)) for k in names if text is not None and _key_line(text, k)]
         place = f"{where}, line {', '.join(lines)}" if lines else where
-        raise InputError(f"{place}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+        raise InputError(f"{place}: {exc.name} = {number(exc.value)}: {exc.rule}") from None
     return ParameterSet(params=params, source=where, history_nodes=nodes, **switches)
 
 
-def load_parameters(spec: str) -> ParameterSet:
-    """Parameters from a preset name or a TOML/JSON file (``--params``).
-
-    A ``.json`` file is read as JSON, anything else as TOML.  Dotted TOML keys
-    (``body1.h = 2.2e-3``), quoted keys (``"body1.h" = 2.2e-3``) and tables
-    (``[body1]`` then ``h = 2.2e-3``) are all accepted.
-    """
+def _read_mapping(spec: str) -> tuple[dict[str, object], str, str | None]:
+    """``(flat mapping, where, text)`` of ``--params`` (see :func:`load_parameters`)."""
     from .presets import PRESETS  # noqa: PLC0415 (avoid an import cycle)
 
+    if spec == "default":
+        return {}, "default parameters", None
     if spec in PRESETS:
-        return PRESETS[spec].parameter_set()
+        return dict(PRESETS[spec].parameters), f"preset {spec}", None
     path = Path(spec)
     if not path.is_file():
+        names = ("default", *PRESETS)
         raise InputError(
-            f"--params {spec!r}: neither a preset nor a file{closest(spec, PRESETS)}; presets: {', '.join(PRESETS)}"
+            f"--params {spec!r}: neither a preset nor a file{closest(spec, names)}; presets: {', '.join(names)}"
+        )
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise InputError(
+            f"--params {spec!r}: a parameter file is read by its extension, .toml or .json, not {suffix or 'none'!r}"
         )
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"--params {spec!r}: cannot read the file ({exc})") from None
-    if path.suffix.lower() == ".json":
+    if suffix == ".json":
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -251,7 +256,57 @@ def load_parameters(spec: str) -> ParameterSet:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"{path}: not valid TOML ({exc})") from None
-    return parameters_from_mapping(_flatten(data), str(path), text)
+    return _flatten(data), str(path), text
+
+
+def parse_overrides(items: list[str] | None) -> dict[str, object]:
+    """``--set NAME=VALUE`` (repeatable) -> ``{NAME: value}``: a number (SI units;
+    ``inf`` for a flat surface), ``true``/``false`` for the mode switches, an integer
+    for ``history_nodes``.  Names are checked with the rest of the parameters."""
+    out: dict[str, object] = {}
+    for item in items or []:
+        name, eq, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not eq or not name or not text:
+            raise InputError(f"--set {item!r}: expected NAME=VALUE (e.g. --set body1.h=2.2e-3)")
+        if name not in PARAMETER_KEYS:
+            raise InputError(
+                f"--set {item!r}: unknown parameter {name!r}{closest(name, PARAMETER_KEYS)}; "
+                f"valid names: {', '.join(PARAMETER_KEYS)}"
+            )
+        if name in out:
+            raise InputError(f"--set {item!r}: {name} is set twice")
+        if name in BOOLEAN_KEYS:
+            if text.lower() not in ("true", "false"):
+                raise InputError(f"--set {item!r}: {name} must be true or false")
+            out[name] = text.lower() == "true"
+        elif name == "history_nodes":
+            try:
+                out[name] = int(text)
+            except ValueError:
+                raise InputError(f"--set {item!r}: {name} must be an integer") from None
+        else:
+            try:
+                out[name] = float(text)
+            except ValueError:
+                raise InputError(f"--set {item!r}: {text!r} is not a number (SI units; inf for flat)") from None
+    return out
+
+
+def load_parameters(spec: str, overrides: dict[str, object] | None = None) -> ParameterSet:
+    """Parameters from ``default``, a preset name or a parameter file (``--params``),
+    with ``overrides`` (``--set``, :func:`parse_overrides`) replacing their values.
+
+    A file is read by its extension: ``.toml`` as TOML, ``.json`` as JSON; anything else
+    is refused.  Dotted TOML keys (``body1.h = 2.2e-3``), quoted keys (``"body1.h" =
+    2.2e-3``) and tables (``[body1]`` then ``h = 2.2e-3``) are all accepted.
+    """
+    values, where, text = _read_mapping(spec)
+    pset = parameters_from_mapping(values, where, text)  # the file's own errors, with its line numbers
+    if not overrides:
+        return pset
+    where = f"{where} with --set {', '.join(f'{k}={number(v)}' for k, v in overrides.items())}"
+    return parameters_from_mapping({**values, **overrides}, where, None)
 
 
 # --------------------------------------------------------------------------- loads
@@ -297,14 +352,27 @@ class RampLoad:
 @dataclass(frozen=True)
 class TableLoad:
     """A load history read from a CSV file: samples ``(time, F)``, linear in between,
-    the last value held after the last sample."""
+    the last value held after the last sample.
+
+    A time may appear twice in a row to express a jump (as in fmpy's input tables):
+    the load is the first value just before that time and the second from it on.
+    ``lines`` holds the file's line number of each sample, for messages.
+    """
 
     time: np.ndarray = field(repr=False)
     F: np.ndarray = field(repr=False)
     path: str = ""
+    lines: np.ndarray | None = field(default=None, repr=False)
 
     def force(self, t: np.ndarray | float) -> np.ndarray:
-        return np.interp(np.asarray(t, dtype=float), self.time, self.F)
+        """Load [N] at times t [s] (right-continuous at a jump)."""
+        t = np.asarray(t, dtype=float)
+        i = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(self.time) - 1)
+        j = np.minimum(i + 1, len(self.time) - 1)
+        t0, t1 = self.time[i], self.time[j]
+        span = np.where(t1 > t0, t1 - t0, 1.0)
+        w = np.clip(np.where(t1 > t0, (t - t0) / span, 0.0), 0.0, 1.0)
+        return self.F[i] + w * (self.F[j] - self.F[i])
 
     def integral(self, t: np.ndarray | float) -> np.ndarray:
         """``int_0^t F dtau`` [N s] of the piecewise-linear history."""
@@ -313,6 +381,16 @@ class TableLoad:
         i = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(self.time) - 1)
         Fi = self.F[i]
         return cum[i] + 0.5 * (Fi + self.force(t)) * (t - self.time[i])
+
+    def held_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(time, F)`` with the first sample of each jump left out: the samples an FMU
+        sees when they are its communication points (strictly increasing times)."""
+        keep = np.append(self.time[1:] > self.time[:-1], True)
+        return self.time[keep], self.F[keep]
+
+    def line(self, index: int) -> int:
+        """File line number of sample ``index`` (0-based)."""
+        return int(self.lines[index]) if self.lines is not None else index + 2
 
     def describe(self) -> str:
         return f"load history {Path(self.path).name} ({len(self.time)} samples, 0 to {self.time[-1]:g} s)"
@@ -354,20 +432,31 @@ def _read_load_csv(path: Path) -> TableLoad:
     it, iF = names.index("time"), names.index("F")
     times: list[float] = []
     loads: list[float] = []
+    lines: list[int] = []
     for line, row in rows[1:]:
         if len(row) != len(names):
             raise InputError(f"{path}, line {line}: {len(row)} values for {len(names)} columns")
         t = _float(row[it].strip(), f"{path}, line {line}: time")
         F = _float(row[iF].strip(), f"{path}, line {line}: F")
         if not times and t != 0.0:
-            raise InputError(f"{path}, line {line}: the first time must be 0 (the start of the experiment), not {t!r}")
-        if times and t <= times[-1]:
-            raise InputError(f"{path}, line {line}: time = {t!r} must be greater than the previous time {times[-1]!r}")
+            raise InputError(
+                f"{path}, line {line}: the first time must be 0 (the start of the experiment), not {number(t)}"
+            )
+        if times and t < times[-1]:
+            raise InputError(
+                f"{path}, line {line}: time = {number(t)} must not be less than the previous time {number(times[-1])}"
+            )
+        if len(times) >= 2 and t == times[-1] == times[-2]:
+            raise InputError(
+                f"{path}, line {line}: time = {number(t)} a third time; a time may appear twice in a row "
+                "(a jump: the value before and the value from then on), not more"
+            )
         times.append(t)
         loads.append(F)
+        lines.append(line)
     if not times:
         raise InputError(f"{path}: no samples after the header line {header_line}")
-    return TableLoad(np.asarray(times), np.asarray(loads), str(path))
+    return TableLoad(np.asarray(times), np.asarray(loads), str(path), np.asarray(lines))
 
 
 def parse_load(spec: str) -> Load:
@@ -375,7 +464,8 @@ def parse_load(spec: str) -> Load:
 
     Step and ramp loads must be finite and >= 0 [N]; ``T1`` [s] > 0.  A CSV file has
     a header with the columns ``time`` [s] and ``F`` [N] (other columns ignored, lines
-    starting with ``#`` skipped); times start at 0 and increase strictly.
+    starting with ``#`` skipped); times start at 0 and increase, a time repeated once
+    marks a jump.
     """
     kind, _, rest = spec.partition(":")
     kinds = ("step", "ramp", "csv")
@@ -396,16 +486,18 @@ def parse_load(spec: str) -> Load:
             raise InputError(f"--load {spec!r}: expected step:F0 (F0 in N)")
         F0 = _float(parts[0], f"--load {spec!r}: F0")
         if F0 < 0.0:
-            raise InputError(f"--load {spec!r}: F0 = {F0!r} must be >= 0 (a negative load is tension: no contact)")
+            raise InputError(
+                f"--load {spec!r}: F0 = {number(F0)} must be >= 0 (a negative load is tension: no contact)"
+            )
         return StepLoad(F0)
     if len(parts) != 2:
         raise InputError(f"--load {spec!r}: expected ramp:F1:T1 (F1 in N, T1 in s)")
     F1 = _float(parts[0], f"--load {spec!r}: F1")
     T1 = _float(parts[1], f"--load {spec!r}: T1")
     if F1 < 0.0:
-        raise InputError(f"--load {spec!r}: F1 = {F1!r} must be >= 0 (a negative load is tension: no contact)")
+        raise InputError(f"--load {spec!r}: F1 = {number(F1)} must be >= 0 (a negative load is tension: no contact)")
     if T1 <= 0.0:
-        raise InputError(f"--load {spec!r}: T1 = {T1!r} must be > 0")
+        raise InputError(f"--load {spec!r}: T1 = {number(T1)} must be > 0")
     return RampLoad(F1, T1)
 
 
@@ -417,5 +509,5 @@ def parse_times(spec: str) -> list[float]:
     times = [_float(s, f"--times {spec!r}: time") for s in items]
     for t in times:
         if t < 0.0:
-            raise InputError(f"--times {spec!r}: time = {t!r} must be >= 0")
+            raise InputError(f"--times {spec!r}: time = {number(t)} must be >= 0")
     return times

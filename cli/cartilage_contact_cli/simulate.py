@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import BuildError, InputError, number
 from .inputs import Load, ParameterSet
+from .outfiles import atomic_output
 
 __all__ = [
     "SIM_COLUMNS",
@@ -36,19 +37,45 @@ __all__ = [
     "FMUInstance",
     "SimulationResult",
     "run_fmu",
+    "FMUError",
     "FMUStepError",
     "write_csv",
+    "RESULT_COLUMNS",
+    "clean_times",
 ]
 
-#: CSV header of ``simulate`` (FMI names, SI units; ``valid`` and ``unloading`` 0/1).
-SIM_COLUMNS = ("time", "F", "a", "b", "delta0", "p_max", "contact_area", "valid", "unloading")
-#: The Boolean columns of :data:`SIM_COLUMNS`.
+#: Columns of every time-series CSV of the command line, in this order (``simulate`` and
+#: ``solve``; FMI names, SI units; ``theta`` [rad] the orientation of the a axis, ``strain``
+#: the nominal strain ``delta0/(h1 + h2)``, ``valid`` and ``unloading`` 0/1).
+RESULT_COLUMNS = (
+    "time",
+    "F",
+    "a",
+    "b",
+    "theta",
+    "delta0",
+    "p_max",
+    "contact_area",
+    "strain",
+    "valid",
+    "unloading",
+)
+#: CSV header of ``simulate`` (:data:`RESULT_COLUMNS`).
+SIM_COLUMNS = RESULT_COLUMNS
+#: The Boolean columns of :data:`RESULT_COLUMNS`.
 FLAG_COLUMNS = ("valid", "unloading")
+#: The FMU's Real outputs read at each communication point (columns of :data:`RESULT_COLUMNS`).
+REAL_OUTPUTS = ("a", "b", "theta", "delta0", "p_max", "contact_area", "strain")
 #: FMU file name of each kind of :func:`cartilage_contact_fmu.build.build_all`.
 FMU_FILES = {"python": "CartilageContact.fmu", "native": "CartilageContactNative.fmu"}
 
 
-class FMUStepError(RuntimeError):
+class FMUError(RuntimeError):
+    """The FMU refused a call (instantiation, initialization, a step); the message says
+    why (the FMU's own log message when it gave one)."""
+
+
+class FMUStepError(FMUError):
     """The FMU refused a step (e.g. ``closed_form_only`` and ``stop_when_invalid`` with a
     load that makes the contact zone shrink);
     ``result`` holds the rows up to the refusal."""
@@ -94,6 +121,8 @@ def ensure_fmu(kind: str = "python", log: Callable[[str], None] | None = None) -
     InputError
         If this checkout's :func:`~cartilage_contact_fmu.build.build_all` builds no FMU
         of that kind.
+    BuildError
+        If the build fails here (e.g. no C compiler for the native FMU).
     """
     if kind not in FMU_FILES:
         raise InputError(f"--fmu {kind!r}: expected one of {', '.join(FMU_FILES)}")
@@ -111,7 +140,10 @@ def ensure_fmu(kind: str = "python", log: Callable[[str], None] | None = None) -
     folder.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".build-") as tmp:
         # the pythonfmu FMU alone when that is all that is asked (no C compiler needed)
-        built = {"python": build.build_python_fmu(tmp)} if kind == "python" else build.build_all(tmp)
+        try:
+            built = {"python": build.build_python_fmu(tmp)} if kind == "python" else build.build_all(tmp)
+        except (RuntimeError, OSError) as exc:
+            raise BuildError(f"--fmu {kind}: cannot build the {kind} FMU here: {exc}") from None
         folder.mkdir(exist_ok=True)
         for fmu in built.values():
             os.replace(fmu, folder / Path(fmu).name)
@@ -131,15 +163,37 @@ class SimulationResult:
         return len(self.columns["time"])
 
 
+def clean_times(t: np.ndarray, stop: float) -> np.ndarray:
+    """Times ``n dt`` [s] without the float noise of the product (``0.30000000000000004``
+    -> ``0.3``): rounded to 12 significant digits of ``stop``, far below any step the
+    FMUs accept as a communication point (they compare to 1e-9 relative)."""
+    t = np.asarray(t, dtype=float)
+    if t.size == 0 or not stop > 0.0:
+        return t
+    decimals = 12 - int(np.floor(np.log10(stop)))
+    return np.round(t, decimals)
+
+
 def communication_points(stop: float, dt: float) -> np.ndarray:
-    """``0, dt, 2 dt, ...`` up to ``stop`` (a shorter last step if dt does not divide it)."""
+    """``0, dt, 2 dt, ...`` up to ``stop`` (a shorter last step if dt does not divide it),
+    without float noise (:func:`clean_times`)."""
     n = int(np.floor(stop / dt + 1e-9))
-    t = np.arange(n + 1) * dt
+    t = clean_times(np.arange(n + 1) * dt, stop)
     if stop - t[-1] > 1e-9 * dt:
         t = np.append(t, stop)
     else:
         t[-1] = stop if n > 0 else 0.0
     return t
+
+
+#: FMI 2.0 status names, by the value the logger receives.
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+def _stderr_log(status: str, message: str) -> None:
+    import sys  # noqa: PLC0415
+
+    print(f"FMU {status}: {message}", file=sys.stderr)
 
 
 class FMUInstance:
@@ -148,6 +202,10 @@ class FMUInstance:
     Several instances may live in one process (e.g. two knee compartments sharing a
     load); each extracts its own copy of the FMU.  Use as a context manager, or call
     :meth:`close`.
+
+    The FMU is instantiated with logging on; its messages of status warning and worse
+    (the validity and tension warnings, the reason of a refused step) go to ``log``,
+    the same for both kinds of FMU.
 
     Parameters
     ----------
@@ -159,18 +217,60 @@ class FMUInstance:
         Instance name.
     stop : float, optional
         Stop time [s] announced in ``setupExperiment``.
+    log : callable, optional
+        ``log(status, message)`` for each message of the FMU's logger of status
+        warning or worse (``status`` is ``"warning"``, ``"error"``, ...); default: print
+        to stderr.
     """
 
     OUTPUTS = ("a", "b", "delta0", "p_max", "contact_area")
 
-    def __init__(self, fmu_path: Path, pset: ParameterSet, name: str = "cartilage_contact", stop: float | None = None):
-        from fmpy import extract, read_model_description  # noqa: PLC0415
-        from fmpy.fmi2 import FMU2Slave  # noqa: PLC0415
+    def __init__(
+        self,
+        fmu_path: Path,
+        pset: ParameterSet,
+        name: str = "cartilage_contact",
+        stop: float | None = None,
+        log: Callable[[str, str], None] | None = None,
+    ):
+        from fmpy import calloc, extract, free, read_model_description  # noqa: PLC0415
+        from fmpy.fmi2 import (  # noqa: PLC0415
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
 
         md = read_model_description(str(fmu_path))
         self._vr = {v.name: v.valueReference for v in md.modelVariables}
         types = {v.name: v.type for v in md.modelVariables}
         starts = _typed_start_values(pset, types, fmu_path)
+        missing = [n for n in (*REAL_OUTPUTS, *FLAG_COLUMNS) if n not in self._vr]
+        if missing:
+            raise InputError(f"the FMU {fmu_path.name} has no output {', '.join(missing)} (an FMU of another version)")
+        self._log = log or _stderr_log
+        self.messages: list[tuple[str, str]] = []  # (status, message) of every forwarded message
+
+        def logger(component, instance_name, status, category, message) -> None:
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            if status >= 1 and label != "pending":
+                text = message.decode("utf-8", errors="replace")
+                self.messages.append((label, text))
+                self._log(label, text)
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from ctypes import byref  # noqa: PLC0415
+
+            from fmpy.logging import addLoggerProxy  # noqa: PLC0415
+
+            addLoggerProxy(byref(self._callbacks))  # formats a C FMU's variadic message before Python sees it
+        except (ImportError, OSError, AttributeError):
+            pass
         self._unzipdir = extract(str(fmu_path))
         self._fmu = FMU2Slave(
             guid=md.guid,
@@ -179,8 +279,9 @@ class FMUInstance:
             instanceName=name,
         )
         self._instantiated = False
+        self._failed = False  # a call returned fmi2Error: no fmi2Terminate then (FMI 2.0 state machine)
         try:
-            self._fmu.instantiate(loggingOn=False)
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
             self._instantiated = True
             self._fmu.setupExperiment(startTime=0.0, stopTime=stop)
             setters = {"Real": self._fmu.setReal, "Boolean": self._fmu.setBoolean, "Integer": self._fmu.setInteger}
@@ -190,11 +291,13 @@ class FMUInstance:
                     setter([r for r, _ in items], [v for _, v in items])
             self._fmu.enterInitializationMode()
             self._fmu.exitInitializationMode()
-        except Exception:
+        except Exception as exc:  # fmpy raises FMICallException (or Exception) on a refused call
+            self._failed = True
             self.close()
-            raise
+            why = self.messages[-1][1] if self.messages else str(exc)
+            raise FMUError(f"the FMU {fmu_path.name} refused its set-up: {why}") from None
         self._vr_F = [self._vr["F"]]
-        self._vr_out = [self._vr[n] for n in self.OUTPUTS]
+        self._vr_real = [self._vr[n] for n in REAL_OUTPUTS]
         self._vr_flags = [self._vr[n] for n in FLAG_COLUMNS]
 
     def set_load(self, F: float) -> None:
@@ -202,28 +305,36 @@ class FMUInstance:
         self._fmu.setReal(self._vr_F, [float(F)])
 
     def read(self) -> tuple[list[float], bool, bool]:
-        """``([a, b, delta0, p_max, contact_area], valid, unloading)`` now (SI)."""
+        """``([a, b, theta, delta0, p_max, contact_area, strain], valid, unloading)`` now
+        (SI; :data:`REAL_OUTPUTS`)."""
         valid, unloading = self._fmu.getBoolean(self._vr_flags)
-        return self._fmu.getReal(self._vr_out), bool(valid), bool(unloading)
+        return self._fmu.getReal(self._vr_real), bool(valid), bool(unloading)
 
     def outputs(self) -> tuple[list[float], bool]:
         """``([a, b, delta0, p_max, contact_area], valid)`` now (SI)."""
         values, valid, _ = self.read()
-        return values, valid
+        out = dict(zip(REAL_OUTPUTS, values, strict=True))
+        return [out[n] for n in self.OUTPUTS], valid
 
     def step(self, t: float, h: float) -> None:
-        """``doStep(t, h)``; raises fmpy's ``FMICallException`` if the FMU refuses it."""
-        self._fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(h))
+        """``doStep(t, h)``; raises fmpy's ``FMICallException`` if the FMU refuses it
+        (the instance is then in the error state: :meth:`close` only frees it)."""
+        try:
+            self._fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(h))
+        except Exception:
+            self._failed = True
+            raise
 
     def close(self) -> None:
-        """Terminate and free the instance, delete its extracted copy."""
+        """Terminate (unless a call failed) and free the instance, delete its extracted copy."""
         if self._instantiated:
+            self._instantiated = False
             try:
-                self._fmu.terminate()
-            except Exception:  # noqa: BLE001 (a refused step may leave it in error state)
+                if not self._failed:
+                    self._fmu.terminate()
+            except Exception:  # noqa: BLE001 (freeInstance below is allowed in every state)
                 pass
             self._fmu.freeInstance()
-            self._instantiated = False
         shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def __enter__(self) -> FMUInstance:
@@ -245,7 +356,7 @@ def _typed_start_values(pset: ParameterSet, types: dict[str, str], fmu_path: Pat
         if kind in convert:
             out[name] = (kind, convert[kind](value))
         elif value != defaults[name]:
-            raise InputError(f"{name} = {value!r}: the FMU {fmu_path.name} has no such parameter")
+            raise InputError(f"{name} = {number(value)}: the FMU {fmu_path.name} has no such parameter")
     return out
 
 
@@ -256,18 +367,20 @@ def run_fmu(
     stop: float,
     dt: float,
     progress: Callable[[int], None] | None = None,
+    log: Callable[[str, str], None] | None = None,
 ) -> SimulationResult:
     """Simulate ``load`` from 0 to ``stop`` [s] with communication step ``dt`` [s].
 
     Returns the outputs at every communication point with the load of that point
-    applied (CSV columns :data:`SIM_COLUMNS`).  Raises :class:`FMUStepError` when the
-    FMU refuses a step, with the rows up to then.
+    applied (CSV columns :data:`RESULT_COLUMNS`).  Raises :class:`FMUStepError` when the
+    FMU refuses a step, with the rows up to then.  ``log`` receives the FMU's warnings
+    and errors (:class:`FMUInstance`).
     """
     times = communication_points(stop, dt)
     loads = np.asarray(load.force(times), dtype=float)
-    rows = np.zeros((len(times), 6))
+    rows = np.zeros((len(times), 1 + len(REAL_OUTPUTS)))
     flags = np.zeros((len(times), 2), dtype=bool)
-    with FMUInstance(fmu_path, pset, stop=float(times[-1])) as inst:
+    with FMUInstance(fmu_path, pset, stop=float(times[-1]), log=log) as inst:
         for n, t in enumerate(times):
             inst.set_load(loads[n])
             rows[n, 0] = loads[n]
@@ -275,9 +388,10 @@ def run_fmu(
             if n + 1 < len(times):
                 try:
                     inst.step(t, times[n + 1] - t)
-                except Exception as exc:  # fmpy raises FMICallException on a refused step
+                except Exception:  # fmpy raises FMICallException on a refused step
                     cols = _columns(times[: n + 1], rows[: n + 1], flags[: n + 1])
-                    message = f"the FMU refused the step at t = {t:g} s ({exc})"
+                    why = inst.messages[-1][1] if inst.messages else "no message from the FMU"
+                    message = f"the FMU refused the step at t = {t:g} s: {why}"
                     raise FMUStepError(message, SimulationResult(cols)) from None
             if progress is not None and (n + 1) % 1000 == 0:
                 progress(1000)
@@ -285,23 +399,28 @@ def run_fmu(
 
 
 def _columns(times: np.ndarray, rows: np.ndarray, flags: np.ndarray) -> dict[str, np.ndarray]:
-    cols = {"time": times, "F": rows[:, 0], "a": rows[:, 1], "b": rows[:, 2], "delta0": rows[:, 3]}
-    cols.update({"p_max": rows[:, 4], "contact_area": rows[:, 5], "valid": flags[:, 0], "unloading": flags[:, 1]})
-    return cols
+    cols = {"time": times, "F": rows[:, 0]}
+    cols.update({name: rows[:, 1 + i] for i, name in enumerate(REAL_OUTPUTS)})
+    cols.update({"valid": flags[:, 0], "unloading": flags[:, 1]})
+    return {name: cols[name] for name in RESULT_COLUMNS}
 
 
-def write_csv(path: Path, result: SimulationResult) -> None:
-    """Write the rows with the header :data:`SIM_COLUMNS` (round-trip precision, the
-    flags :data:`FLAG_COLUMNS` as 0/1)."""
-    cols = result.columns
-    tmp = path.with_name(f".{path.name}.tmp")
+def format_rows(cols: dict[str, np.ndarray], names: tuple[str, ...]) -> list[str]:
+    """CSV lines (with ``\\n``) of the columns ``names``: round-trip precision, the
+    flags :data:`FLAG_COLUMNS` as 0/1, the time as its shortest text."""
 
     def text(name: str) -> list[str]:
         if name in FLAG_COLUMNS:
-            return ["1" if v else "0" for v in cols[name].tolist()]
-        return list(map(repr, cols[name].tolist()))
+            return ["1" if v else "0" for v in np.asarray(cols[name]).tolist()]
+        return list(map(repr, np.asarray(cols[name], dtype=float).tolist()))
 
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(",".join(SIM_COLUMNS) + "\n")
-        f.writelines(",".join(row) + "\n" for row in zip(*map(text, SIM_COLUMNS), strict=True))
-    os.replace(tmp, path)
+    return [",".join(row) + "\n" for row in zip(*map(text, names), strict=True)]
+
+
+def write_csv(path: Path, result: SimulationResult, columns: tuple[str, ...] = RESULT_COLUMNS) -> None:
+    """Write the rows with the header ``columns`` (default :data:`RESULT_COLUMNS`;
+    round-trip precision, the flags :data:`FLAG_COLUMNS` as 0/1), whole or not at all
+    (:func:`~.outfiles.atomic_output`)."""
+    with atomic_output(path) as f:
+        f.write(",".join(columns) + "\n")
+        f.writelines(format_rows(result.columns, columns))

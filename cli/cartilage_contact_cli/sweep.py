@@ -8,8 +8,6 @@ varying slowest.  ``NAME`` is an FMI parameter name, or ``both.h``, ``both.mu_s`
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -18,8 +16,9 @@ import numpy as np
 from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters, ParameterError
 
 from .closed_form_grid import GridResult, evaluate_at, grid_constants
-from .errors import InputError, closest
+from .errors import InputError, closest, number, plural
 from .inputs import Load, ParameterSet
+from .outfiles import atomic_output
 
 __all__ = ["VarySpec", "parse_vary", "SweepGrid", "sweep_columns", "run_sweep", "CHUNK"]
 
@@ -148,7 +147,7 @@ class SweepGrid:
                 try:
                     replace(self.base, **changes).validate()
                 except ParameterError as exc:
-                    raise InputError(f"--vary {v.name}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+                    raise InputError(f"--vary {v.name}: {exc.name} = {number(exc.value)}: {exc.rule}") from None
         geometry = {"body1.R1", "body1.R2", "body2.R1", "body2.R2", "psi"}
         if not any(set(v.targets) & geometry for v in self.varies):
             return  # the base set was validated when it was read
@@ -173,11 +172,16 @@ class SweepGrid:
         try:
             p.derived()
         except ParameterError as exc:
-            at = ", ".join(
-                f"{v.name} = {float(v.values[i])!r}"
-                for v, i in zip(self.varies, np.unravel_index(index, self.shape), strict=True)
-            )
-            raise InputError(f"--vary: at {at}: {exc.name} = {exc.value!r}: {exc.rule}") from None
+            raise InputError(
+                f"--vary: at {self.describe(index)}: {exc.name} = {number(exc.value)}: {exc.rule}"
+            ) from None
+
+    def describe(self, index: int) -> str:
+        """``both.h = 0.001, both.k = 1e-16`` for grid point ``index``."""
+        return ", ".join(
+            f"{v.name} = {number(v.values[i])}"
+            for v, i in zip(self.varies, np.unravel_index(index, self.shape), strict=True)
+        )
 
 
 def sweep_columns() -> tuple[str, ...]:
@@ -243,6 +247,77 @@ def _check_representable(grid: SweepGrid, const, start: int, stop: int) -> None:
         raise InputError(f"--vary: parameter set {index} gives derived constants out of floating-point range")
 
 
+class _Checks:
+    """The model's assumptions over a sweep (:mod:`cartilage_contact.plausibility`),
+    accumulated chunk by chunk: how many parameter sets leave each, and the worst."""
+
+    def __init__(self, grid: SweepGrid):
+        self.grid = grid
+        self.counts: dict[str, int] = {}
+        self.worst: dict[str, tuple[float, int]] = {}
+
+    def add(self, name: str, ratio: np.ndarray, limit: float, start: int) -> None:
+        bad = np.isfinite(ratio) & (ratio > limit)
+        if not np.any(bad):
+            return
+        i = int(np.argmax(np.where(bad, ratio, -np.inf)))
+        self.counts[name] = self.counts.get(name, 0) + int(np.count_nonzero(bad))
+        if name not in self.worst or ratio[i] > self.worst[name][0]:
+            self.worst[name] = (float(ratio[i]), start + i)
+
+    def chunk(self, block: dict[str, np.ndarray], res: GridResult, start: int) -> None:
+        from cartilage_contact.plausibility import PARABOLOID_LIMIT, SMALL_STRAIN_LIMIT  # noqa: PLC0415
+
+        n = block["psi"].size
+        strain = np.broadcast_to(res.delta0, (n,)) / (block["body1_h"] + block["body2_h"])
+        self.add("strain delta0/(h1 + h2)", strain, SMALL_STRAIN_LIMIT, start)
+        if np.all(block["psi"] == 0.0):  # aligned: a along x1, b along x2 (theta = 0)
+            a, b = np.broadcast_to(res.a, (n,)), np.broadcast_to(res.b, (n,))
+            with np.errstate(divide="ignore"):
+                for body in (1, 2):
+                    ratio = np.maximum(a / np.abs(block[f"body{body}_R1"]), b / np.abs(block[f"body{body}_R2"]))
+                    self.add(f"contact semi-axis over body {body}'s radius along it", ratio, PARABOLOID_LIMIT, start)
+
+    def messages(self, base: ContactParameters) -> list[str]:
+        from cartilage_contact.plausibility import (  # noqa: PLC0415
+            PARABOLOID_LIMIT,
+            PHYSIOLOGICAL_RANGES,
+            SMALL_STRAIN_LIMIT,
+            check_parameters,
+        )
+
+        out = []
+        varied = {t for v in self.grid.varies for t in v.targets}
+        out += [f.message() for f in check_parameters(base) if f.quantity not in varied]
+        for v in self.grid.varies:
+            kind = v.targets[0].split(".")[-1]
+            key = "R" if kind.startswith("R") else kind
+            if key not in PHYSIOLOGICAL_RANGES:
+                continue
+            lo, hi, why = PHYSIOLOGICAL_RANGES[key]
+            x = np.abs(v.values)
+            outside = np.isfinite(x) & ((x < lo) | (x > hi)) & ~((key == "k") & (x == 0.0))
+            if np.any(outside):
+                out.append(
+                    f"--vary {v.name}: {plural(int(np.count_nonzero(outside)), 'value')} of {v.values.size} "
+                    f"outside {lo:g} to {hi:g} ({why})"
+                )
+        limits = {"strain delta0/(h1 + h2)": SMALL_STRAIN_LIMIT}
+        for name, count in self.counts.items():
+            ratio, index = self.worst[name]
+            limit = limits.get(name, PARABOLOID_LIMIT)
+            what = (
+                "the linear thin-layer model assumes small strains"
+                if name in limits
+                else "the model takes the surfaces as paraboloids, for a zone small against their radii"
+            )
+            out.append(
+                f"{name} above {limit:g} in {plural(count, 'parameter set')} of {self.grid.size}, up to "
+                f"{ratio:.4g} (a factor {ratio / limit:.3g}) at {self.grid.describe(index)}: {what}"
+            )
+        return out
+
+
 def run_sweep(
     pset: ParameterSet,
     load: Load,
@@ -251,7 +326,8 @@ def run_sweep(
     csv_path: Path | None,
     keep: tuple[str, ...] = ("p_max",),
     progress: Callable[[int], None] | None = None,
-) -> dict[str, np.ndarray]:
+    check: bool = False,
+) -> dict[str, np.ndarray] | tuple[dict[str, np.ndarray], list[str]]:
     """Evaluate the grid chunk by chunk, write the CSV (atomically) and return outputs.
 
     Parameters
@@ -263,21 +339,23 @@ def run_sweep(
     varies : list of VarySpec
         The swept parameters.
     csv_path : Path or None
-        Output CSV (written to a temporary file first, renamed when complete).
+        Output CSV (written to a temporary file next to it first, renamed when
+        complete: :func:`~.outfiles.atomic_output`).
     keep : tuple of str
         Output names whose arrays (grid-shaped) are returned, for plots.
     progress : callable, optional
         Called with the number of parameter sets done after each chunk.
+    check : bool
+        Also check the model's assumptions (:mod:`cartilage_contact.plausibility`) and
+        return ``(kept, warnings)``, one sentence per assumption some sets leave.
     """
     grid = SweepGrid(pset.params, tuple(varies))
     grid.validate()
     kept = {name: np.empty(grid.size) for name in keep}
-    tmp = None
-    handle = None
-    try:
-        if csv_path is not None:
-            fd, tmp = tempfile.mkstemp(prefix=".sweep-", suffix=".csv", dir=csv_path.parent or ".")
-            handle = os.fdopen(fd, "w", encoding="utf-8", newline="")
+    checks = _Checks(grid) if check else None
+
+    def evaluate(handle) -> None:
+        if handle is not None:
             handle.write(",".join(sweep_columns()) + "\n")
         for start in range(0, grid.size, CHUNK):
             stop = min(start + CHUNK, grid.size)
@@ -288,18 +366,19 @@ def run_sweep(
             res = evaluate_at(const, load, T)
             for name in keep:
                 kept[name][start:stop] = np.broadcast_to(getattr(res, name), (stop - start,))
+            if checks is not None:
+                checks.chunk(block, res, start)
             if handle is not None:
                 handle.write(_format(_rows(block, const, res), np.broadcast_to(res.valid, (stop - start,))))
             if progress is not None:
                 progress(stop - start)
-        if handle is not None:
-            handle.close()
-            handle = None
-            os.replace(tmp, csv_path)
-            tmp = None
-    finally:
-        if handle is not None:
-            handle.close()
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-    return {name: arr.reshape(grid.shape) for name, arr in kept.items()}
+
+    if csv_path is None:
+        evaluate(None)
+    else:
+        with atomic_output(csv_path) as handle:
+            evaluate(handle)
+    kept = {name: arr.reshape(grid.shape) for name, arr in kept.items()}
+    if checks is None:
+        return kept
+    return kept, checks.messages(pset.params)
