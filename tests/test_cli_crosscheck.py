@@ -1,47 +1,115 @@
-"""FMI cross-check files: the committed ones are what the script writes, they pass fmpy's
-vendor-repository validation, and fmpy's own master reproduces the reference with the FMU."""
+"""FMI cross-check files: the committed ones are what the script writes, their reference is the
+closed form (the paper's equations evaluated here, independently of the generator), they pass
+fmpy's vendor-repository validation, and every FMU reproduces the reference through fmpy's
+master; the native FMU also through the FMI Compliance Checker, run by the folder's ``_cc.sh``."""
 
 from __future__ import annotations
 
-import shutil
+import os
+import subprocess
 from pathlib import Path
 
 import fmpy
 import numpy as np
-from cartilage_contact_cli.crosscheck import MODEL_DIR, write_files
+import pytest
+from cartilage_contact_cli.crosscheck import INPUT, MODELS, OPTIONS, write_files
+from fmpy import read_model_description
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.util import read_csv, read_ref_opt_file
+from fmu_reference import held_history, parameters_from_md
+from test_compliance_checker import _checker, assert_clean
 
 ROOT = Path(__file__).resolve().parent.parent
-NAME = "CartilageContact"
+COMMITTED = ROOT / "crosscheck"
+REAL = ("delta0", "a", "b", "p_max", "contact_area")
+
+
+def _files(folder: Path) -> dict[str, str]:
+    return {p.name: p.read_text() for p in sorted(folder.iterdir()) if p.suffix != ".fmu"}
 
 
 def test_committed_files_are_up_to_date(tmp_path):
-    folder = write_files(tmp_path)
-    committed = ROOT / "crosscheck" / MODEL_DIR
-    for suffix in ("_in.csv", "_ref.csv", "_ref.opt"):
-        got = (folder / f"{NAME}{suffix}").read_text()
-        assert got == (committed / f"{NAME}{suffix}").read_text(), f"crosscheck/{MODEL_DIR}/{NAME}{suffix} is stale"
+    folders = write_files(tmp_path)
+    assert set(folders) == {"python", "native"}
+    for kind, folder in folders.items():
+        committed = COMMITTED / MODELS[kind].folder
+        assert committed.is_dir(), f"crosscheck/{MODELS[kind].folder} is missing"
+        assert _files(folder) == _files(committed), f"crosscheck/{MODELS[kind].folder} is stale"
+    model_dirs = {p.parent.relative_to(COMMITTED) for p in COMMITTED.rglob("*_ref.csv")}
+    assert model_dirs == {m.folder for m in MODELS.values()}, "crosscheck/ holds folders the script does not write"
 
 
-def test_fmpy_reproduces_the_reference(tmp_path, python_fmu):
-    folder = write_files(tmp_path, fmu=python_fmu)
+def test_reference_is_the_closed_form(fmus):
+    """The committed reference against eqs. (2.7Phb), (2.3Ph), (3.11), (8.13) of the held
+    samples of ``_in.csv``, evaluated by ``fmu_reference`` (quadrature, no model package)."""
+    folder = COMMITTED / MODELS["native"].folder
+    ref = read_csv(str(folder / f"{MODELS['native'].model}_ref.csv"))
+    n = round((OPTIONS["StopTime"] - OPTIONS["StartTime"]) / OPTIONS["StepSize"])
+    t = OPTIONS["StartTime"] + OPTIONS["StepSize"] * np.arange(n + 1)
+    F = np.interp(t, [p[0] for p in INPUT], [p[1] for p in INPUT])
+    p = parameters_from_md(read_model_description(str(fmus["native"])), {})
+    want = held_history(t[:-1], F[:-1], t[-1], p)
+    np.testing.assert_allclose(ref["time"], t, rtol=1e-15, atol=0.0, err_msg="reference: time")
+    for name in REAL:
+        expected = np.concatenate(([want["start"][name][0]], want["end"][name]))
+        np.testing.assert_allclose(
+            ref[name], expected, rtol=1e-12, atol=0.0, err_msg=f"reference vs closed form: {name}"
+        )
+    assert np.all(ref["valid"] == 1.0) and ref["p_max"].max() > 0.0
+    # the creep shows in the reference: K F grows under the last held load (1 % in a)
+    t_held = max(p[0] for p in INPUT[:-1])
+    assert ref["a"][-1] > ref["a"][np.searchsorted(t, t_held)] * (1.0 + 1e-2)
+    # within the model's small-strain assumption (no plausibility warning from the FMUs)
+    assert ref["delta0"].max() / (p["body1.h"] + p["body2.h"]) < 0.2
+
+
+@pytest.mark.parametrize("kind", list(MODELS))
+def test_fmpy_reproduces_the_reference(kind, tmp_path, fmus):
+    m = MODELS[kind]
+    folder = write_files(tmp_path, fmus={kind: fmus[kind]})[kind]
     assert validate_test_fmu(str(folder)) == []
-    opts = read_ref_opt_file(str(folder / f"{NAME}_ref.opt"))
-    ref = read_csv(str(folder / f"{NAME}_ref.csv"))
+    md = read_model_description(str(folder / f"{m.model}.fmu"))
+    assert md.coSimulation.modelIdentifier == m.model
+    if kind == "native":
+        assert md.version == m.tool_version, f"the native FMU says version {md.version}, its folder {m.tool_version}"
+    opts = read_ref_opt_file(str(folder / f"{m.model}_ref.opt"))
+    ref = read_csv(str(folder / f"{m.model}_ref.csv"))
     res = fmpy.simulate_fmu(
-        str(folder / f"{NAME}.fmu"),
+        str(folder / f"{m.model}.fmu"),
         start_time=opts["StartTime"],
         stop_time=opts["StopTime"],
         step_size=opts["StepSize"],
         output_interval=opts["StepSize"],
-        input=read_csv(str(folder / f"{NAME}_in.csv")),
+        input=read_csv(str(folder / f"{m.model}_in.csv")),
         output=list(ref.dtype.names[1:]),
     )
     assert len(res) == len(ref)
     for name in ref.dtype.names:
         np.testing.assert_allclose(
-            np.asarray(res[name], dtype=float), ref[name], rtol=1e-12, atol=0.0, err_msg=f"fmpy vs reference: {name}"
+            np.asarray(res[name], dtype=float),
+            ref[name],
+            rtol=1e-12,
+            atol=0.0,
+            err_msg=f"{kind}, fmpy vs reference: {name}",
         )
-    assert ref["valid"].min() == 1.0 and ref["p_max"].max() > 0.0
-    shutil.rmtree(folder)
+
+
+def test_compliance_checker_reproduces_the_reference(tmp_path, fmus):
+    """The folder's ``_cc.sh``, run in it as a cross-check importer would: 0 warnings and
+    errors, and the checker's result CSV equal to the reference."""
+    checker = _checker()
+    m = MODELS["native"]
+    folder = write_files(tmp_path, fmus={"native": fmus["native"]})["native"]
+    env = {**os.environ, "FMUCHECK": str(checker), "TMPDIR": str(tmp_path)}
+    proc = subprocess.run(
+        ["sh", f"{m.model}_cc.sh"], cwd=folder, env=env, capture_output=True, text=True, timeout=120, check=False
+    )
+    log = folder / f"{m.model}_cc.log"
+    text = log.read_text(errors="replace") if log.is_file() else ""
+    assert proc.returncode == 0, f"{m.model}_cc.sh: exit status {proc.returncode}\n{text}\n{proc.stderr}"
+    assert_clean(text, f"{m.model}_cc.sh")
+    ref = read_csv(str(folder / f"{m.model}_ref.csv"))
+    got = read_csv(str(folder / f"{m.model}_cc.csv"))
+    assert got.size == ref.size, f"checker: {got.size} rows, reference {ref.size}"
+    for name in ref.dtype.names:
+        np.testing.assert_allclose(got[name], ref[name], rtol=1e-12, atol=0.0, err_msg=f"checker vs reference: {name}")

@@ -1,47 +1,114 @@
-"""FMI cross-check files for the CartilageContact FMU, from the closed form.
+"""FMI cross-check files for the CartilageContact FMUs, from the closed form.
 
 ``python -m cartilage_contact_cli.crosscheck [--outdir crosscheck] [--with-fmu]`` writes,
 in the layout of the modelica/fmi-cross-check repository
-(``fmus/<FMI version>/<type>/<platform>/<tool>/<tool version>/<model>/``)::
+(``fmus/<FMI version>/<type>/<platform>/<tool>/<tool version>/<model>/``), one folder per
+FMU of :data:`MODELS`::
 
     crosscheck/fmus/2.0/cs/linux64/pythonfmu/0.7.0/CartilageContact/
-        CartilageContact_in.csv    input F(t) [N]: time,F
-        CartilageContact_ref.csv   reference outputs: time,delta0,a,b,p_max,contact_area,valid
-        CartilageContact_ref.opt   StartTime, StopTime, StepSize, RelTol
+    crosscheck/fmus/2.0/cs/linux64/CartilageContact/0.1.0/CartilageContactNative/
+        <model>_in.csv    input F(t) [N]: time,F
+        <model>_ref.csv   reference outputs: time,delta0,a,b,p_max,contact_area,valid
+        <model>_ref.opt   StartTime, StopTime, StepSize, RelTol
+        <model>_cc.sh     the FMI Compliance Checker command for this folder (native FMU)
         README.md
-        CartilageContact.fmu       (with --with-fmu: the FMU built from this checkout)
+        <model>.fmu       (with --with-fmu: the FMU built from this checkout)
 
-The FMU runs with its default parameters.  The reference follows the importers'
+The native FMU's exporting tool is this project's build (``build_fmu.py``), named
+``CartilageContact`` with the package version.  Both FMUs run with their default
+parameters and get the same input; the reference is the same.  It follows the importers'
 convention (fmpy, FMI Compliance Checker): at each communication point the input is
 interpolated linearly in ``_in.csv`` and set, ``doStep`` holds it over the step, and the
 outputs are recorded after ``doStep``, before the next input is set.  The values come from
-the vectorised held-load closed form of :mod:`.closed_form_grid` (not from the FMU), so an
+the vectorised held-load closed form of :mod:`.closed_form_grid` (not from an FMU), so an
 importer that reproduces them has run the FMU correctly.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import shlex
 import shutil
+import textwrap
+from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 from cartilage_contact import DEFAULT_PARAMETERS
-from cartilage_contact_fmu.interface import MODEL_NAME
+from cartilage_contact_fmu.interface import MODEL_NAME, NATIVE_MODEL_NAME
 
 from .closed_form_grid import grid_constants, held_history
 
-__all__ = ["INPUT", "OPTIONS", "OUTPUTS", "MODEL_DIR", "reference", "write_files", "main"]
+__all__ = [
+    "INPUT",
+    "OPTIONS",
+    "OUTPUTS",
+    "MODELS",
+    "MODEL_DIR",
+    "CrossCheckModel",
+    "checker_arguments",
+    "reference",
+    "write_files",
+    "main",
+]
 
-#: Input samples (time [s], F [N]): ramp to 1500 N over 10 s, hold, ramp to 2000 N, hold.
-INPUT = ((0.0, 0.0), (10.0, 1500.0), (60.0, 1500.0), (80.0, 2000.0), (120.0, 2000.0))
-OPTIONS = {"StartTime": 0.0, "StopTime": 120.0, "StepSize": 0.5, "RelTol": 1e-10}
+#: Input samples (time [s], F [N]): ramp to 10 N over 10 s, hold, ramp to 20 N from 300 s to
+#: 400 s, hold: loading only (K F never falls), and within the model's assumptions for the
+#: default parameters (strain delta0/(h1 + h2) below 0.15, the zone small against the radii;
+#: cartilage_contact.plausibility), with the creep visible (chi t = 0.45).
+INPUT = ((0.0, 0.0), (10.0, 10.0), (300.0, 10.0), (400.0, 20.0), (600.0, 20.0))
+OPTIONS = {"StartTime": 0.0, "StopTime": 600.0, "StepSize": 2.0, "RelTol": 1e-10}
 OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "valid")
-MODEL_DIR = Path("fmus", "2.0", "cs", "linux64", "pythonfmu", "0.7.0", MODEL_NAME)
+
+
+@dataclass(frozen=True)
+class CrossCheckModel:
+    """One exported FMU: its folder ``fmus/2.0/cs/linux64/<tool>/<tool_version>/<model>``."""
+
+    kind: str  # key of cartilage_contact_fmu.build.build_all
+    model: str  # FMU file stem = folder name
+    tool: str
+    tool_version: str
+    host: str  # what it needs to run (README)
+    compliance_checker: bool  # the FMI Compliance Checker can load it
+
+    @property
+    def folder(self) -> Path:
+        return Path("fmus", "2.0", "cs", "linux64", self.tool, self.tool_version, self.model)
+
+
+MODELS: dict[str, CrossCheckModel] = {
+    "python": CrossCheckModel(
+        "python",
+        MODEL_NAME,
+        "pythonfmu",
+        "0.7.0",
+        "a Python host only, with pythonfmu, numpy and scipy: its linux64 and win64 binaries are "
+        "pythonfmu's wrapper, which runs the model in the host's Python interpreter",
+        False,
+    ),
+    "native": CrossCheckModel(
+        "native",
+        NATIVE_MODEL_NAME,
+        "CartilageContact",
+        version("cartilage-contact"),
+        "any FMI 2.0 co-simulation host: a linux64 binary of C99 code (libm only), with its sources",
+        True,
+    ),
+}
+#: Folder of the pythonfmu FMU (kept for existing callers).
+MODEL_DIR = MODELS["python"].folder
 
 
 def reference() -> dict[str, np.ndarray]:
     """Reference outputs at the communication points (see module docstring)."""
+    return {name: column.copy() for name, column in _reference().items()}
+
+
+@functools.cache
+def _reference() -> dict[str, np.ndarray]:
     t_in = np.array([p[0] for p in INPUT])
     F_in = np.array([p[1] for p in INPUT])
     n = round((OPTIONS["StopTime"] - OPTIONS["StartTime"]) / OPTIONS["StepSize"])
@@ -70,21 +137,64 @@ def reference() -> dict[str, np.ndarray]:
     return cols
 
 
-README = f"""# {MODEL_NAME} (cross-check files)
+def checker_arguments(model: str, checker: str = "fmuCheck.linux64") -> list[str]:
+    """The FMI Compliance Checker's command line for a model folder (run inside it):
+    co-simulation, the ``_ref.opt`` step and stop time, the ``_in.csv`` input, a row at every
+    step, the result in ``<model>_cc.csv`` and the log in ``<model>_cc.log``."""
+    return [
+        checker,
+        "-k",
+        "cs",
+        "-h",
+        repr(OPTIONS["StepSize"]),
+        "-s",
+        repr(OPTIONS["StopTime"]),
+        "-n",
+        "0",
+        "-l",
+        "4",
+        "-i",
+        f"{model}_in.csv",
+        "-o",
+        f"{model}_cc.csv",
+        "-e",
+        f"{model}_cc.log",
+        f"{model}.fmu",
+    ]
 
-Biphasic cartilage contact law of Argatov & Mishuris (closed form) as an FMI 2.0
-co-simulation FMU built with pythonfmu 0.7.0.  Input `F` [N], outputs `delta0`, `a`, `b` [m],
-`p_max` [Pa], `contact_area` [m2], `valid` (Boolean, 1/0).  Default parameters.
 
-- `{MODEL_NAME}_in.csv`: the load, a ramp to 1500 N over 10 s, held, a ramp to 2000 N from
-  60 s to 80 s, held (interpolate linearly).
-- `{MODEL_NAME}_ref.csv`: outputs at each communication point, recorded after `doStep`
+def _samples() -> str:
+    return ", ".join(f"({t:g}, {F:g})" for t, F in INPUT)
+
+
+def _readme(m: CrossCheckModel) -> str:
+    checker = (
+        f"""- `{m.model}_cc.sh`: the FMI Compliance Checker run that reproduces the reference, from
+  this folder (the checker `$FMUCHECK`, or `fmuCheck.linux64` on the PATH; result in
+  `{m.model}_cc.csv`, log in `{m.model}_cc.log`: 0 warnings and 0 errors).
+"""
+        if m.compliance_checker
+        else ""
+    )
+    about = textwrap.fill(
+        "Biphasic cartilage contact law of Argatov & Mishuris (closed form) as an FMI 2.0 co-simulation "
+        f"FMU exported by {m.tool} {m.tool_version}.  Input `F` [N], outputs `delta0`, `a`, `b` [m], "
+        f"`p_max` [Pa], `contact_area` [m2], `valid` (Boolean, 1/0).  Default parameters.  Runs in {m.host}.",
+        width=92,
+        break_on_hyphens=False,
+    )
+    return f"""# {m.model} (cross-check files)
+
+{about}
+
+- `{m.model}_in.csv`: the load F [N], linear between the samples (t [s], F) =
+  {_samples()}: ramps and holds, loading only.
+- `{m.model}_ref.csv`: outputs at each communication point, recorded after `doStep`
   and before the next input is set (the input set at t_n holds over [t_n, t_n + StepSize)).
   Computed from the closed form, not from the FMU.
-- `{MODEL_NAME}_ref.opt`: StartTime, StopTime, StepSize, RelTol.
-
-The FMU needs a Python host with pythonfmu, numpy and scipy.  Regenerate with
-`python -m cartilage_contact_cli.crosscheck`.
+- `{m.model}_ref.opt`: StartTime, StopTime, StepSize, RelTol.
+{checker}
+Regenerate with `python -m cartilage_contact_cli.crosscheck`.
 """
 
 
@@ -92,39 +202,51 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
-def write_files(outdir: Path, fmu: Path | None = None) -> Path:
-    """Write the cross-check files under ``outdir`` (see module docstring); return the model folder."""
-    folder = Path(outdir) / MODEL_DIR
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / f"{MODEL_NAME}_in.csv", "w", encoding="utf-8", newline="\n") as f:
-        f.write('"time","F"\n')
-        f.writelines(f"{_fmt(t)},{_fmt(F)}\n" for t, F in INPUT)
+def _write_text(path: Path, text: str) -> None:
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+
+
+def write_files(outdir: Path, fmus: dict[str, Path] | None = None) -> dict[str, Path]:
+    """Write the cross-check files of every model of :data:`MODELS` under ``outdir`` (see
+    module docstring), copying in ``fmus[kind]`` where given; return kind -> model folder."""
     ref = reference()
-    with open(folder / f"{MODEL_NAME}_ref.csv", "w", encoding="utf-8", newline="\n") as f:
-        f.write(",".join(f'"{n}"' for n in ("time", *OUTPUTS)) + "\n")
-        for i in range(ref["time"].size):
-            row = [_fmt(ref["time"][i])] + [str(int(ref[n][i])) if n == "valid" else _fmt(ref[n][i]) for n in OUTPUTS]
-            f.write(",".join(row) + "\n")
-    with open(folder / f"{MODEL_NAME}_ref.opt", "w", encoding="utf-8", newline="\n") as f:
-        f.writelines(f"{key},{value!r}\n" for key, value in OPTIONS.items())
-    (folder / "README.md").write_text(README, encoding="utf-8")
-    if fmu is not None:
-        shutil.copyfile(fmu, folder / f"{MODEL_NAME}.fmu")
-    return folder
+    lines = [",".join(f'"{n}"' for n in ("time", *OUTPUTS))]
+    for i in range(ref["time"].size):
+        row = [_fmt(ref["time"][i])] + [str(int(ref[n][i])) if n == "valid" else _fmt(ref[n][i]) for n in OUTPUTS]
+        lines.append(",".join(row))
+    ref_csv = "\n".join(lines) + "\n"
+    in_csv = '"time","F"\n' + "".join(f"{_fmt(t)},{_fmt(F)}\n" for t, F in INPUT)
+    opt = "".join(f"{key},{value!r}\n" for key, value in OPTIONS.items())
+    folders = {}
+    for kind, m in MODELS.items():
+        folder = Path(outdir) / m.folder
+        folder.mkdir(parents=True, exist_ok=True)
+        _write_text(folder / f"{m.model}_in.csv", in_csv)
+        _write_text(folder / f"{m.model}_ref.csv", ref_csv)
+        _write_text(folder / f"{m.model}_ref.opt", opt)
+        if m.compliance_checker:
+            args = shlex.join(checker_arguments(m.model)[1:])
+            _write_text(folder / f"{m.model}_cc.sh", f'#!/bin/sh\n"${{FMUCHECK:-fmuCheck.linux64}}" {args}\n')
+        _write_text(folder / "README.md", _readme(m))
+        if fmus and kind in fmus:
+            shutil.copyfile(fmus[kind], folder / f"{m.model}.fmu")
+        folders[kind] = folder
+    return folders
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Write the FMI cross-check files of the CartilageContact FMU.")
+    parser = argparse.ArgumentParser(description="Write the FMI cross-check files of the CartilageContact FMUs.")
     parser.add_argument("--outdir", type=Path, default=Path("crosscheck"), help="root folder (default: crosscheck/)")
-    parser.add_argument("--with-fmu", action="store_true", help="also build the FMU and copy it in")
+    parser.add_argument("--with-fmu", action="store_true", help="also build the FMUs and copy them in")
     args = parser.parse_args(argv)
-    fmu = None
+    fmus = None
     if args.with_fmu:
         from .simulate import ensure_fmu  # noqa: PLC0415
 
-        fmu = ensure_fmu("python")
-    folder = write_files(args.outdir, fmu)
-    print(f"cross-check files in {folder}")
+        fmus = {kind: ensure_fmu(kind) for kind in MODELS}
+    for folder in write_files(args.outdir, fmus).values():
+        print(f"cross-check files in {folder}")
     return 0
 
 
