@@ -227,7 +227,9 @@ def write_files(outdir: Path, fmus: dict[str, Path] | None = None) -> dict[str, 
         _write_text(folder / f"{m.model}_ref.opt", opt)
         if m.compliance_checker:
             args = shlex.join(checker_arguments(m.model)[1:])
-            _write_text(folder / f"{m.model}_cc.sh", f'#!/bin/sh\n"${{FMUCHECK:-fmuCheck.linux64}}" {args}\n')
+            script = folder / f"{m.model}_cc.sh"
+            _write_text(script, f'#!/bin/sh\n"${{FMUCHECK:-fmuCheck.linux64}}" {args}\n')
+            script.chmod(0o755)
         _write_text(folder / "README.md", _readme(m))
         if fmus and kind in fmus:
             shutil.copyfile(fmus[kind], folder / f"{m.model}.fmu")
