@@ -42,7 +42,12 @@ def test_same_interface_as_the_pythonfmu_fmu(fmus):
     assert [(u.variable.name, [d.name for d in u.dependencies]) for u in native.outputs] == [
         (u.variable.name, [d.name for d in u.dependencies]) for u in python.outputs
     ]
-    assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["cc_fmi2.c", "cc_model.c", "cc_field.c"]
+    assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == [
+        "cc_fmi2.c",
+        "cc_force.c",
+        "cc_model.c",
+        "cc_field.c",
+    ]
 
 
 def test_generated_gauss_nodes_are_numpy_bit_for_bit(fmus):

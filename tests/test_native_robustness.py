@@ -69,7 +69,7 @@ def test_every_corrupted_or_truncated_serialized_state_is_refused(fmus):
 
 
 @pytest.mark.parametrize(
-    "value, reason", [(math.nan, "load or start time"), (-math.inf, "load or start time"), (1.5, "derived constants")]
+    "value, reason", [(math.nan, "load or time"), (-math.inf, "load or time"), (1.5, "derived constants")]
 )
 def test_a_consistent_checksum_does_not_make_impossible_content_acceptable(fmus, value, reason):
     """The load set to NaN or -inf, or a parameter changed after initialization

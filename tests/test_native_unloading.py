@@ -314,7 +314,7 @@ def test_serialized_state_grows_with_history_nodes(fmus):
         inst.free()
     assert sizes[256] - sizes[0] == 16 * 256 and sizes[512] - sizes[0] == 16 * 512
     assert sizes[32] - sizes[0] == 16 * 32
-    assert struct.unpack("<I", serialized_header_version(fmus))[0] == 3
+    assert struct.unpack("<I", serialized_header_version(fmus))[0] == 4
 
 
 def serialized_header_version(fmus) -> bytes:
@@ -325,18 +325,20 @@ def serialized_header_version(fmus) -> bytes:
         inst.free()
 
 
-def test_version_2_state_is_refused_with_its_reason(fmus):
+@pytest.mark.parametrize("version", [2, 3])
+def test_earlier_state_versions_are_refused_with_their_reason(fmus, version):
     inst = start(fmus)
     try:
         inst.set_load(1000.0)
         inst.do_step(0.0, 10.0)
         blob = bytearray(serialized(inst))
-        blob[8:12] = struct.pack("<I", 2)
+        blob[8:12] = struct.pack("<I", version)
         with pytest.raises(FMICallException) as refused:
             inst.slave.deSerializeFMUstate(bytes(blob))
         assert refused.value.status == ERROR
         assert any(
-            "serialized FMU state version 2 is from an earlier CartilageContactNative; this FMU reads version 3" in m
+            f"serialized FMU state version {version} is from an earlier CartilageContactNative; "
+            "this FMU reads version 4" in m
             for m in inst.messages_with(ERROR)
         ), inst.messages
     finally:

@@ -1,24 +1,29 @@
-"""Build the native CartilageContact FMU (model identifier ``CartilageContactNative``).
+"""Build the native CartilageContact FMUs (model identifiers ``CartilageContactNative``,
+``CartilageContactApproachNative``).
 
 :func:`build_native_fmu` compiles the C99 sources of this package's ``native/``
-folder (package data, :func:`native_source_dir`) with the system C compiler
-(``cc``) into ``binaries/<platform>/CartilageContactNative.so`` and packs a
+folder (package data, :func:`native_source_dir`) for one interface
+(:data:`~cartilage_contact_fmu.interface.FORCE` or
+:data:`~cartilage_contact_fmu.interface.APPROACH`) with the system C compiler
+(``cc``) into ``binaries/<platform>/<model identifier>.so`` and packs a
 co-simulation FMU that also carries its ``sources/`` (listed in
 ``<SourceFiles>``), so that FMI tools can compile it for another platform
 (``fmpy compile``).  Nothing else is needed at run time: the binary depends on
-libc and libm only.
+libc and libm only.  Both FMUs compile the same FMI layer ``cc_fmi2.c`` and the
+same law (``cc_model.c``, ``cc_field.c``) with one model file each
+(``cc_force.c``, ``cc_approach.c``; the contract is ``cc_slave.h``).
 
 Two headers are generated at build time, so that there is one source of truth:
 
-* ``cc_interface.h`` from :data:`cartilage_contact_fmu.interface.VARIABLES`
+* ``cc_interface.h`` from the interface's variable table
   (value references, names, types, start values as exact hexadecimal floats,
-  the GUID);
+  the GUID, the input and which model file it goes with);
 * ``cc_gauss.h``, the Gauss-Legendre nodes and weights of the model package
   (``numpy.polynomial.legendre.leggauss``), as exact hexadecimal floats.
 
 The model description is the pythonfmu FMU's, produced by the same
 :func:`cartilage_contact_fmu.model_description.complete_model_description`
-from a skeleton of :data:`~cartilage_contact_fmu.interface.VARIABLES`, then
+from a skeleton of the interface's variable table, then
 given the native model identifier and capabilities (``canInterpolateInputs``,
 ``maxOutputDerivativeOrder="1"``, memory management through the host's
 callbacks) and ``<SourceFiles>``.  The standard FMI 2.0 headers are taken from
@@ -40,12 +45,14 @@ from pathlib import Path
 import numpy as np
 
 from .fmu_archive import content_guid, write_fmu_zip
-from .interface import MODEL_NAME, NATIVE_MODEL_NAME, VARIABLES
+from .interface import APPROACH, FORCE, NATIVE_MODEL_NAME, FmuInterface
 from .model_description import complete_model_description
 
 __all__ = [
+    "APPROACH_NATIVE_SOURCES",
     "NATIVE_FMU_FILENAME",
     "NATIVE_SOURCES",
+    "native_sources",
     "build_native_fmu",
     "compile_native_library",
     "fmi_headers_dir",
@@ -55,10 +62,13 @@ __all__ = [
 
 #: File name of the native FMU.
 NATIVE_FMU_FILENAME = f"{NATIVE_MODEL_NAME}.fmu"
-#: Compilation units, in the order given to the compiler and in ``<SourceFiles>``.
-NATIVE_SOURCES = ("cc_fmi2.c", "cc_model.c", "cc_field.c")
+#: Compilation units of ``CartilageContactNative``, in the order given to the compiler and in
+#: ``<SourceFiles>``.
+NATIVE_SOURCES = ("cc_fmi2.c", "cc_force.c", "cc_model.c", "cc_field.c")
+#: Compilation units of ``CartilageContactApproachNative``.
+APPROACH_NATIVE_SOURCES = ("cc_fmi2.c", "cc_approach.c", "cc_model.c", "cc_field.c")
 #: Hand-written headers shipped with the sources.
-NATIVE_HEADERS = ("cc_model.h", "cc_field.h")
+NATIVE_HEADERS = ("cc_model.h", "cc_field.h", "cc_slave.h", "cc_approach.h")
 #: Gauss-Legendre rules used by the model package (``creep_kernel_G`` and
 #: ``linear_p0_increment``).
 GAUSS_ORDERS = (2, 3, 5, 10, 16)
@@ -83,18 +93,36 @@ _LOG_CATEGORIES = (
     ("logStatusFatal", "Messages with fmi2Fatal status (always logged)."),
     ("logAll", "Information messages, logged only with debug logging on."),
 )
-_DESCRIPTION = (
-    "Closed-form contact of two thin biphasic cartilage layers on elliptic-paraboloid bones "
-    "(Argatov & Mishuris, arXiv:1009.4490); native C99 implementation, held or linearly "
-    "interpolated load input F"
-)
+_DESCRIPTIONS = {
+    FORCE.model_name: (
+        "Closed-form contact of two thin biphasic cartilage layers on elliptic-paraboloid bones "
+        "(Argatov & Mishuris, arXiv:1009.4490); native C99 implementation, held or linearly "
+        "interpolated load input F"
+    ),
+    APPROACH.model_name: (
+        "Contact of two thin biphasic cartilage layers on elliptic-paraboloid bones driven by the "
+        "approach (Argatov & Mishuris, arXiv:1009.4490, eq. 8.7 inverted); native C99 implementation, "
+        "held or linearly interpolated approach input delta0, load F and tangent stiffness out"
+    ),
+}
+
+
+def native_sources(interface: FmuInterface = FORCE) -> tuple[str, ...]:
+    """The compilation units of the native FMU of ``interface``."""
+    return APPROACH_NATIVE_SOURCES if interface.input_name == APPROACH.input_name else NATIVE_SOURCES
+
+
+def native_fmu_filename(interface: FmuInterface = FORCE) -> str:
+    """``CartilageContactNative.fmu`` or ``CartilageContactApproachNative.fmu``."""
+    return f"{interface.native_model_name}.fmu"
 
 
 def native_source_dir() -> Path:
     """The ``native/`` folder of this package (C sources, shipped as package data,
     so that an installed wheel builds the native FMU as an editable install does)."""
     path = Path(__file__).resolve().parent / "native"
-    missing = [name for name in NATIVE_SOURCES + NATIVE_HEADERS if not (path / name).is_file()]
+    names = dict.fromkeys(NATIVE_SOURCES + APPROACH_NATIVE_SOURCES + NATIVE_HEADERS)
+    missing = [name for name in names if not (path / name).is_file()]
     if missing:
         raise FileNotFoundError(
             f"native C sources {', '.join(missing)} not found in {path} "
@@ -143,20 +171,28 @@ def _gauss_header() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _interface_header(guid: str) -> str:
+def _interface_header(guid: str, interface: FmuInterface = FORCE) -> str:
+    variables = interface.variables
+    by_name = {v.name: v for v in variables}
+    source = interface.input_name
     lines = [
-        "/* Generated by cartilage_contact_fmu.native_build from",
-        " * cartilage_contact_fmu.interface.VARIABLES (value reference = index). Do not edit. */",
+        "/* Generated by cartilage_contact_fmu.native_build from the variable table of",
+        f" * cartilage_contact_fmu.interface ({interface.model_name}; value reference = index). Do not edit. */",
         "#ifndef CC_INTERFACE_H",
         "#define CC_INTERFACE_H",
         "#include <math.h>",
-        f'#define CC_MODEL_IDENTIFIER "{NATIVE_MODEL_NAME}"',
+        f'#define CC_MODEL_IDENTIFIER "{interface.native_model_name}"',
         f'#define CC_GUID "{guid}"',
-        f"#define CC_N_VARIABLES {len(VARIABLES)}u",
+        f"#define CC_N_VARIABLES {len(variables)}u",
+        f"#define CC_APPROACH_MODEL {1 if source == APPROACH.input_name else 0}",
     ]
-    for vr, v in enumerate(VARIABLES):
+    for vr, v in enumerate(variables):
         lines.append(f"#define CC_VR_{_c_identifier(v.name)} {vr}u /* {v.name} */")
-    for v in VARIABLES:
+    lines.append(f"#define CC_VR_INPUT CC_VR_{_c_identifier(source)}")
+    lines.append(f'#define CC_INPUT_NAME "{source}"')
+    lines.append(f'#define CC_INPUT_UNIT "{by_name[source].unit}"')
+    lines.append(f"#define CC_START_INPUT CC_START_{_c_identifier(source)}")
+    for v in variables:
         if v.start is None:
             continue
         if v.type == "Boolean":
@@ -165,47 +201,49 @@ def _interface_header(guid: str) -> str:
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {int(v.start)}")
         else:
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {_c_double(v.start)} /* {v.start!r} */")
-    names = ", ".join(f'"{v.name}"' for v in VARIABLES)
-    types = ", ".join(f"'{v.type[0]}'" for v in VARIABLES)
+    names = ", ".join(f'"{v.name}"' for v in variables)
+    types = ", ".join(f"'{v.type[0]}'" for v in variables)
     lines.append(f"static const char *const cc_variable_names[CC_N_VARIABLES] = {{{names}}};")
     lines.append(f"static const char cc_variable_types[CC_N_VARIABLES] = {{{types}}};")
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 
 
-def write_generated_headers(dest: str | Path, guid: str = _GUID_PLACEHOLDER) -> list[Path]:
-    """Write ``cc_gauss.h`` and ``cc_interface.h`` into ``dest``; return their paths."""
+def write_generated_headers(
+    dest: str | Path, guid: str = _GUID_PLACEHOLDER, interface: FmuInterface = FORCE
+) -> list[Path]:
+    """Write ``cc_gauss.h`` and ``cc_interface.h`` (of ``interface``) into ``dest``; return their paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     gauss = dest / "cc_gauss.h"
     gauss.write_text(_gauss_header())
-    interface = dest / "cc_interface.h"
-    interface.write_text(_interface_header(guid))
-    return [gauss, interface]
+    header = dest / "cc_interface.h"
+    header.write_text(_interface_header(guid, interface))
+    return [gauss, header]
 
 
-def _skeleton_description() -> bytes:
+def _skeleton_description(interface: FmuInterface = FORCE) -> bytes:
     """A bare model description of the interface table, in the form that
     :func:`complete_model_description` completes (as it does pythonfmu's)."""
     root = ET.Element(
         "fmiModelDescription",
         {
             "fmiVersion": "2.0",
-            "modelName": MODEL_NAME,
+            "modelName": interface.model_name,
             "guid": _GUID_PLACEHOLDER,
             "generationTool": "cartilage_contact_fmu.native_build",
-            "description": _DESCRIPTION,
+            "description": _DESCRIPTIONS[interface.model_name],
             "author": "CartilageContact project",
             "license": "MIT",
             "version": "0.1.0",
         },
     )
-    ET.SubElement(root, "CoSimulation", {"modelIdentifier": MODEL_NAME})
+    ET.SubElement(root, "CoSimulation", {"modelIdentifier": interface.model_name})
     categories = ET.SubElement(root, "LogCategories")
     for name, description in _LOG_CATEGORIES:
         ET.SubElement(categories, "Category", {"name": name, "description": description})
     variables = ET.SubElement(root, "ModelVariables")
-    for vr, v in enumerate(VARIABLES):
+    for vr, v in enumerate(interface.variables):
         sv = ET.SubElement(
             variables,
             "ScalarVariable",
@@ -215,15 +253,15 @@ def _skeleton_description() -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def native_model_description(guid: str) -> bytes:
-    """The model description of the native FMU (see the module docstring)."""
-    completed = complete_model_description(_skeleton_description(), guid)
-    root = ET.fromstring(completed)  # modelName stays CartilageContact: the same model, another implementation
+def native_model_description(guid: str, interface: FmuInterface = FORCE) -> bytes:
+    """The model description of the native FMU of ``interface`` (see the module docstring)."""
+    completed = complete_model_description(_skeleton_description(interface), guid, interface)
+    root = ET.fromstring(completed)  # modelName stays the pythonfmu FMU's: the same model, another implementation
     cosim = root.find("CoSimulation")
     assert cosim is not None
     cosim.attrib.update(
         {
-            "modelIdentifier": NATIVE_MODEL_NAME,
+            "modelIdentifier": interface.native_model_name,
             "needsExecutionTool": "false",
             "canHandleVariableCommunicationStepSize": "true",
             "canInterpolateInputs": "true",
@@ -233,19 +271,21 @@ def native_model_description(guid: str) -> bytes:
             "canNotUseMemoryManagementFunctions": "false",
             "canGetAndSetFMUstate": "true",
             "canSerializeFMUstate": "true",
-            "providesDirectionalDerivative": "false",
+            "providesDirectionalDerivative": "true",
         }
     )
     for old in cosim.findall("SourceFiles"):
         cosim.remove(old)
     files = ET.SubElement(cosim, "SourceFiles")
-    for name in NATIVE_SOURCES:
+    for name in native_sources(interface):
         ET.SubElement(files, "File", {"name": name})
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def compile_native_library(source_dir: str | Path, output: str | Path, cc: str | None = None) -> Path:
+def compile_native_library(
+    source_dir: str | Path, output: str | Path, cc: str | None = None, sources: tuple[str, ...] = NATIVE_SOURCES
+) -> Path:
     """Compile the sources in ``source_dir`` (hand-written and generated) into
     the shared library ``output`` with the system C compiler.
 
@@ -257,6 +297,8 @@ def compile_native_library(source_dir: str | Path, output: str | Path, cc: str |
         Path of the shared library to write.
     cc : str, optional
         Compiler command (default: ``$CC`` or ``cc``).
+    sources : tuple of str
+        The compilation units (:func:`native_sources`).
 
     Returns
     -------
@@ -277,7 +319,7 @@ def compile_native_library(source_dir: str | Path, output: str | Path, cc: str |
         *CFLAGS,
         f"-I{source_dir}",
         f"-I{fmi_headers_dir()}",
-        *(str(source_dir / name) for name in NATIVE_SOURCES),
+        *(str(source_dir / name) for name in sources),
         "-o",
         str(output),
         *link,
@@ -298,38 +340,43 @@ def _platform() -> tuple[str, str]:
     return fmpy.platform, fmpy.sharedLibraryExtension
 
 
-def build_native_fmu(outdir: str | Path, cc: str | None = None) -> Path:
-    """Build the native FMU into ``outdir``.
+def build_native_fmu(outdir: str | Path, interface: FmuInterface = FORCE, cc: str | None = None) -> Path:
+    """Build the native FMU of ``interface`` into ``outdir``.
 
     Parameters
     ----------
     outdir : str or Path
         Output folder (created if missing).
+    interface : FmuInterface
+        :data:`~cartilage_contact_fmu.interface.FORCE` (``CartilageContactNative.fmu``) or
+        :data:`~cartilage_contact_fmu.interface.APPROACH` (``CartilageContactApproachNative.fmu``).
     cc : str, optional
         C compiler command (default: ``$CC`` or ``cc``).
 
     Returns
     -------
     Path
-        ``outdir / "CartilageContactNative.fmu"``.
+        ``outdir / "<native model name>.fmu"``.
     """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     platform, extension = _platform()
     src = native_source_dir()
+    sources = native_sources(interface)
+    identifier = interface.native_model_name
     with tempfile.TemporaryDirectory(prefix="cartilage_contact_native_") as tmp:
         sources_dir = Path(tmp) / "sources"
         sources_dir.mkdir()
-        for name in NATIVE_SOURCES + NATIVE_HEADERS:
+        for name in sources + NATIVE_HEADERS:
             shutil.copyfile(src / name, sources_dir / name)
-        write_generated_headers(sources_dir, _GUID_PLACEHOLDER)
+        write_generated_headers(sources_dir, _GUID_PLACEHOLDER, interface)
         provisional = {f"sources/{p.name}": p.read_bytes() for p in sorted(sources_dir.iterdir())}
-        guid = content_guid(_GUID_NAMESPACE, provisional, native_model_description(_GUID_PLACEHOLDER))
-        write_generated_headers(sources_dir, guid)
-        library = compile_native_library(sources_dir, Path(tmp) / f"{NATIVE_MODEL_NAME}{extension}", cc=cc)
+        guid = content_guid(_GUID_NAMESPACE, provisional, native_model_description(_GUID_PLACEHOLDER, interface))
+        write_generated_headers(sources_dir, guid, interface)
+        library = compile_native_library(sources_dir, Path(tmp) / f"{identifier}{extension}", cc=cc, sources=sources)
         entries = {f"sources/{p.name}": p.read_bytes() for p in sorted(sources_dir.iterdir())}
-        entries[f"binaries/{platform}/{NATIVE_MODEL_NAME}{extension}"] = library.read_bytes()
-    entries["modelDescription.xml"] = native_model_description(guid)
-    dest = outdir / NATIVE_FMU_FILENAME
+        entries[f"binaries/{platform}/{identifier}{extension}"] = library.read_bytes()
+    entries["modelDescription.xml"] = native_model_description(guid, interface)
+    dest = outdir / native_fmu_filename(interface)
     write_fmu_zip(dest, entries)
     return dest

@@ -66,6 +66,17 @@ void cc_field_attach(cc_field *f, void *block, int n) {
     f->fail_limit = f->fail_code = 0;
 }
 
+void cc_field_problem(const cc_field *f, int rc, char *buf, size_t size) {
+    char r[40];
+    cc_repr_double(f->fail_load, r, sizeof r);
+    if (rc == CC_FIELD_NOT_CONVERGED)
+        snprintf(buf, size, "history field: active set not converged in %d iterations (F = %s N)", f->fail_limit, r);
+    else if (rc == CC_FIELD_SINGULAR)
+        snprintf(buf, size, "history field: singular tridiagonal system (F = %s N)", r);
+    else
+        snprintf(buf, size, "history field: the grid spacing leaves the floating-point range (F = %s N)", r);
+}
+
 int cc_field_check_nodes(long n, char *msg, size_t size) {
     if (n >= CC_FIELD_MIN_NODES && n <= CC_FIELD_MAX_NODES && n % 2 == 0) return 0;
     snprintf(msg, size, "history_nodes = %ld: must be an even integer from %d to %d", n, CC_FIELD_MIN_NODES,
@@ -705,5 +716,133 @@ int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_h
         dout->contact_area = (o1.contact_area - o0.contact_area) / tau;
     }
     dout->p_max = (o1.p_max - o0.p_max) / tau;
+    return CC_FIELD_OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Derivatives with respect to the input at a fixed history (directional    */
+/* derivatives of the FMUs)                                                   */
+/* ------------------------------------------------------------------------ */
+
+int cc_field_tangent(cc_field *f, const cc_constants *c, double dr, const double *P, double *dP_ddelta0,
+                     double *dF_ddelta0) {
+    const int n = f->n;
+    const double kappa = field_kappa(c);
+    double s1 = 0.0;
+    int j;
+    /* the system of _lcp with dt = 0 on S = {P > 0}: rows off S the identity, couplings dropped */
+    for (j = 0; j < n; j++) {
+        const int in = P[j] > 0.0;
+        f->d[j] = in ? kappa * kdiag(j) : 1.0;
+        f->b0[j] = in ? dr * dr * omega(j) : 0.0;
+        f->b1[j] = 0.0;
+    }
+    for (j = 0; j < n - 1; j++) {
+        const int link = P[j] > 0.0 && P[j + 1] > 0.0;
+        f->du[j] = link ? -kappa * k_plus(j) : 0.0;
+        f->dl[j] = link ? -kappa * k_minus(j + 1) : 0.0;
+    }
+    if (gtsv2(n, f->dl, f->d, f->du, f->b0, f->b1)) return CC_FIELD_SINGULAR;
+    /* u = delta0 b0 - b1 on S, F = 2 pi s m dr^2 sum omega u */
+    for (j = 0; j < n; j++) s1 += omega(j) * f->b0[j];
+    for (j = 0; j < n; j++) dP_ddelta0[j] = P[j] > 0.0 ? c->m * f->b0[j] : 0.0;
+    *dF_ddelta0 = 2.0 * M_PI * c->s * c->m * dr * dr * s1;
+    return CC_FIELD_OK;
+}
+
+/* the forward step x of the tangent differences: P + x dP changes P by 1e-5 of its largest value */
+static double tangent_step(int n, const double *P, const double *dP) {
+    double pmax = 0.0, dmax = 0.0;
+    int j;
+    for (j = 0; j < n; j++) {
+        if (P[j] > pmax) pmax = P[j];
+        if (fabs(dP[j]) > dmax) dmax = fabs(dP[j]);
+    }
+    return dmax > 0.0 && pmax > 0.0 ? 1e-5 * pmax / dmax : 0.0;
+}
+
+static void along(int n, const double *P, const double *dP, double x, double *out) {
+    int j;
+    for (j = 0; j < n; j++) {
+        const double v = P[j] + x * dP[j];
+        out[j] = P[j] > 0.0 && v > 0.0 ? v : 0.0;
+    }
+}
+
+void cc_field_geometry_tangent(cc_field *f, const cc_constants *c, double dr, const double *P, const double *dP,
+                               double *scratch, cc_outputs *dout) {
+    const int n = f->n;
+    const double x = tangent_step(n, P, dP);
+    cc_outputs g0, g1, g2;
+    if (x == 0.0) {
+        dout->a = dout->b = dout->contact_area = dout->p_max = 0.0;
+        return;
+    }
+    cc_field_geometry(f, c, dr, P, 0.0, &g0);
+    along(n, P, dP, x, scratch);
+    cc_field_geometry(f, c, dr, scratch, 0.0, &g1);
+    along(n, P, dP, 2.0 * x, scratch);
+    cc_field_geometry(f, c, dr, scratch, 0.0, &g2);
+    /* second-order forward difference: P + x dP stays a field of the same active set */
+    dout->a = (4.0 * g1.a - 3.0 * g0.a - g2.a) / (2.0 * x);
+    dout->b = (4.0 * g1.b - 3.0 * g0.b - g2.b) / (2.0 * x);
+    dout->contact_area = (4.0 * g1.contact_area - 3.0 * g0.contact_area - g2.contact_area) / (2.0 * x);
+    dout->p_max = (4.0 * g1.p_max - 3.0 * g0.p_max - g2.p_max) / (2.0 * x);
+}
+
+int cc_contact_load_derivatives(cc_field *f, const cc_constants *c, const cc_history *hist,
+                                const cc_field_state *fs, int closed_form_only, double F, cc_outputs *dout) {
+    cc_outputs o, g;
+    double dr, delta0, dFdd;
+    const double *Is, *Ps;
+    int rc, j;
+    const int n = f ? f->n : 0;
+    cc_load_derivatives(c, hist, F, dout);
+    if (!fs || fs->nodes == 0 || !(F > 0.0)) return CC_FIELD_OK;
+    rc = cc_contact_outputs(f, c, hist, fs, f->I, f->P, closed_form_only, F, &o);
+    if (rc) return rc;
+    if (!(fs->has_unloaded || o.unloading)) return CC_FIELD_OK;
+    if (!o.unloading) {
+        /* K F back at its largest value: p_max = peak(max(K P - chi I, 0)), K P = p0_coef (a^2 - r^2)^2 with
+         * a^2 = (K F / C)^(1/3): d K P / d K F = 2 p0_coef (a^2 - r^2) a^2 / (3 K F), d K F / dF = 1 */
+        double *Ic = f->base, *Pc = f->u, *KP = f->b0, *dKP = f->b1, *scratch = f->P_new;
+        double d = fs->dr, a2;
+        memcpy(Ic, f->I, (size_t)n * sizeof(double));
+        memcpy(Pc, f->P, (size_t)n * sizeof(double));
+        loading_KP(f, c, &d, Ic, Pc, o.KF, KP);
+        loading_P(n, c->chi, KP, Ic, Pc);
+        a2 = cbrt(o.KF) / cbrt(c->C);
+        for (j = 0; j < n; j++) {
+            const double gap = a2 - d * d * j2(j);
+            dKP[j] = Pc[j] > 0.0 && gap > 0.0 ? 2.0 * c->p0_coef * gap * a2 / (3.0 * o.KF) : 0.0;
+        }
+        {
+            const double x = tangent_step(n, Pc, dKP);
+            double p1, p2;
+            if (x == 0.0) {
+                dout->p_max = 0.0;
+                return CC_FIELD_OK;
+            }
+            along(n, Pc, dKP, x, scratch);
+            p1 = peak(scratch, n);
+            along(n, Pc, dKP, 2.0 * x, scratch);
+            p2 = peak(scratch, n);
+            dout->p_max = (4.0 * p1 - 3.0 * peak(Pc, n) - p2) / (2.0 * x);
+        }
+        return CC_FIELD_OK;
+    }
+    /* unloading: the obstacle problem's solution at load F, differentiated on its active set */
+    rc = field_now(f, c, fs, f->I, f->P, F, &dr, &Is, &Ps, &delta0);
+    if (rc) return rc;
+    rc = cc_field_tangent(f, c, dr, Ps, f->P_new, &dFdd);
+    if (rc) return rc;
+    if (!(dFdd > 0.0)) return CC_FIELD_SINGULAR;
+    for (j = 0; j < n; j++) f->P_new[j] /= dFdd; /* dP/dF = (dP/d delta0) / (dF/d delta0) */
+    cc_field_geometry_tangent(f, c, dr, Ps, f->P_new, f->base, &g);
+    dout->delta0 = 1.0 / dFdd;
+    dout->a = g.a;
+    dout->b = g.b;
+    dout->contact_area = g.contact_area;
+    dout->p_max = g.p_max;
     return CC_FIELD_OK;
 }

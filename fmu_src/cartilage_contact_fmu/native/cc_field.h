@@ -82,6 +82,9 @@ void cc_field_attach(cc_field *f, void *block, int n);
  * otherwise the message of history_field.py's ValueError in msg and 1. */
 int cc_field_check_nodes(long n, char *msg, size_t size);
 
+/* What went wrong in a failed solve (outcome rc), as the text of history_field.py's FieldError. */
+void cc_field_problem(const cc_field *f, int rc, char *buf, size_t size);
+
 /* The history-free field: I = P = 0, no grid. */
 void cc_field_empty(cc_field *f, cc_field_state *fs, int nodes);
 
@@ -126,6 +129,28 @@ int cc_field_advance_loading(cc_field *f, const cc_constants *c, const cc_field_
  * Returns CC_FIELD_*. */
 int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_history *hist,
                                   const cc_field_state *fs, double F, double dFdt, cc_outputs *dout);
+
+/* The tangent of a field solved at dt = 0 (the elastic response, history fixed), on its active set
+ * S = {P > 0}, where the solution is linear in delta0 (u = delta0 b0 - b1 in _lcp): dP/d delta0 =
+ * m b0 (into dP_ddelta0, n values, 0 off S) and dF/d delta0 = 2 pi s m dr^2 sum omega b0 (> 0: K is a
+ * Stieltjes matrix, b0 >= 0).  Overwrites the solver's diagonals and right-hand sides.  Returns
+ * CC_FIELD_*. */
+int cc_field_tangent(cc_field *f, const cc_constants *c, double dr, const double *P, double *dP_ddelta0,
+                     double *dF_ddelta0);
+
+/* d/dx of a, b, contact_area, p_max of cc_field_geometry(P + x dP) at x = 0, by a second-order
+ * forward difference along the exact tangent dP (step: 1e-5 of the largest P), into dout;
+ * scratch: n doubles. */
+void cc_field_geometry_tangent(cc_field *f, const cc_constants *c, double dr, const double *P, const double *dP,
+                               double *scratch, cc_outputs *dout);
+
+/* Partial derivatives of a, b, delta0, p_max, contact_area with respect to the load F applied now,
+ * the history fixed (the directional derivatives of the force FMU).  Where the closed form answers:
+ * exact (cc_load_derivatives).  Where the field answers: the derivative of its discrete solution,
+ * exact for delta0 (cc_field_tangent), through cc_field_geometry_tangent for the others.
+ * Returns CC_FIELD_*. */
+int cc_contact_load_derivatives(cc_field *f, const cc_constants *c, const cc_history *hist,
+                                const cc_field_state *fs, int closed_form_only, double F, cc_outputs *dout);
 
 /* Make (I_next, P_next) the state (swap) and forget the cache of the load applied now. */
 void cc_field_commit(cc_field *f);

@@ -1,13 +1,14 @@
 /*
- * FMI 2.0 co-simulation interface of the native CartilageContact FMU
- * (model identifier CartilageContactNative).
+ * FMI 2.0 co-simulation layer of the native CartilageContact FMUs: one file for every model
+ * (CartilageContactNative: cc_force.c; CartilageContactApproachNative: cc_approach.c), compiled
+ * with the model's generated cc_interface.h; the model is reached through cc_slave.h only.
  *
- * Semantics (the README's "Semantics", as the pythonfmu FMU): direct feedthrough
- * of F; fmi2DoStep holds F on [t, t + h) unless a first-order input
- * derivative was set after F (fmi2SetRealInputDerivatives), in which case
- * F(t + tau) = F + dF/dt tau is integrated exactly and F becomes F + dF/dt h.
- * Unloading (K F below its largest value so far) follows the history field
- * of cc_field.c unless closed_form_only = true (contact_history.py).
+ * Semantics (the README's "Semantics", as the pythonfmu FMUs): direct feedthrough of the input u
+ * (F or delta0); fmi2DoStep holds u on [t, t + h) unless a first-order input derivative was set
+ * after u (fmi2SetRealInputDerivatives), in which case u(t + tau) = u + du/dt tau is integrated
+ * exactly and u becomes u + du/dt h (refused, state unchanged, when that is not finite).
+ * fmi2GetDirectionalDerivative: the partial derivatives of the outputs with respect to the input
+ * at the current state (cc_slave_input_derivatives).
  *
  * Argument and call-order checks in the spirit of modelica/Reference-FMUs:
  * every function checks the instance pointer, the state machine, NULL arrays,
@@ -32,9 +33,7 @@
 
 #include "fmi2Functions.h"
 
-#include "cc_field.h"
-#include "cc_interface.h"
-#include "cc_model.h"
+#include "cc_slave.h"
 
 /* ------------------------------------------------------------------------ */
 /* Instance data                                                              */
@@ -58,21 +57,17 @@ enum {
 #define MASK_STATUS (ST_STEP_COMPLETE | ST_TERMINATED)
 
 /* Everything an FMU state holds: the whole internal state (with the field arrays I, P of
- * cc_field when fs.nodes > 0). */
+ * cc_field when ms.fs.nodes > 0). */
 typedef struct {
     int machine;                 /* ST_* */
     double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
-    int stop_when_invalid;
-    int closed_form_only;
+    cc_settings set;             /* closed_form_only, stop_when_invalid */
     int history_nodes;
     double start_time;
-    double F;    /* load set last [N] */
-    double dFdt; /* its first time derivative [N/s]; 0 unless set after F */
+    double time; /* the end of the last step [s] */
     int initialized;
     cc_constants c;
-    cc_history hist;
-    cc_field_state fs; /* the history field's scalars (fs.nodes = 0: not run) */
-    int negative_warned, invalid_warned;
+    cc_model_state ms; /* the input, its derivative and the model's history (cc_slave.h) */
 } cc_data;
 
 typedef struct {
@@ -80,9 +75,9 @@ typedef struct {
     fmi2CallbackFunctions cb;
     char *name;
     int logging_on;
-    /* cache of the outputs for the current F (direct feedthrough) */
+    /* cache of the outputs for the current input (direct feedthrough) */
     int out_fresh;
-    cc_outputs out;
+    cc_values out;
     int prov_fresh, prov_ok; /* provisional constants in initialization mode */
     cc_constants prov;
     char prov_msg[512];
@@ -91,7 +86,7 @@ typedef struct {
     cc_field field;
 } cc_instance;
 
-/* An FMU state object: the cc_data, then I[d.fs.nodes] and P[d.fs.nodes]. */
+/* An FMU state object: the cc_data, then I[d.ms.fs.nodes] and P[d.ms.fs.nodes]. */
 typedef struct {
     cc_data d;
     double arrays[];
@@ -99,16 +94,17 @@ typedef struct {
 
 static size_t state_object_bytes(int nodes) { return offsetof(cc_state, arrays) + 2 * (size_t)nodes * sizeof(double); }
 
-/* Serialized FMU state, format version 3 (little-endian):
- *   bytes  0..7   magic "CCNATIVE"
- *          8..11  format version (3)
+/* Serialized FMU state, format version 4 (little-endian):
+ *   bytes  0..7   magic "CCNATIVE" (force model), "CCAPPRCH" (approach model)
+ *          8..11  format version (4)
  *         12..15  payload size (the bytes after this 24-byte header)
  *         16..23  FNV-1a 64-bit checksum of the payload (two 32-bit words)
  *   payload: sizeof(cc_data) (32 bits), N = fs.nodes (32 bits), the cc_data bytes, I[N], P[N]
  * i.e. 32 + sizeof(cc_data) + 16 N bytes.  Version 2 (before the history field) had the cc_data
- * bytes alone as payload. */
-static const char cc_state_magic[8] = {'C', 'C', 'N', 'A', 'T', 'I', 'V', 'E'};
-#define CC_STATE_VERSION 3u
+ * bytes alone as payload; version 3 the cc_data of the force model before the split into an FMI
+ * layer and model files. */
+static const char cc_state_magic[8] = CC_STATE_MAGIC;
+#define CC_STATE_VERSION 4u
 #define CC_STATE_HEADER 24u
 #define CC_STATE_PREFIX 8u /* sizeof(cc_data) and N at the start of the payload */
 
@@ -215,17 +211,29 @@ static int field_memory(cc_instance *inst, int n) {
 }
 
 /* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0) */
-static int runs_field(const cc_data *d) { return !d->closed_form_only && d->c.chi > 0.0; }
+static int runs_field(const cc_data *d) { return !d->set.closed_form_only && d->c.chi > 0.0; }
 
-/* What is wrong with a load history, or NULL: the one test of fmi2DoStep (before a step's result
- * becomes the state) and of fmi2DeSerializeFMUstate, so that every state this FMU reaches, hence
- * serializes, is one it accepts again. */
-static const char *history_problem(const cc_history *hs) {
-    if (!(isfinite(hs->time) && isfinite(hs->p_centre) && hs->F_int >= 0.0 && hs->F_int <= DBL_MAX &&
-          hs->KF_end >= 0.0 && hs->KF_end <= DBL_MAX && hs->KF_max >= 0.0 && hs->KF_max <= DBL_MAX &&
-          hs->p0_end >= 0.0 && hs->p0_end <= DBL_MAX))
-        return "load history";
-    return NULL;
+void cc_warn(cc_report *r, const char *fmt, ...) {
+    va_list ap;
+    if (r->n_warnings >= CC_MAX_WARNINGS) return;
+    va_start(ap, fmt);
+    vsnprintf(r->warning[r->n_warnings++], sizeof r->warning[0], fmt, ap);
+    va_end(ap);
+}
+
+int cc_error(cc_report *r, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->error, sizeof r->error, fmt, ap);
+    va_end(ap);
+    return 1;
+}
+
+/* log the warnings of a report; fmi2Warning if there was one */
+static fmi2Status log_warnings(cc_instance *inst, const cc_report *r) {
+    int i;
+    for (i = 0; i < r->n_warnings; i++) cc_log(inst, fmi2Warning, "%s", r->warning[i]);
+    return r->n_warnings > 0 ? fmi2Warning : fmi2OK;
 }
 
 static void set_start_values(cc_data *d) {
@@ -242,12 +250,12 @@ static void set_start_values(cc_data *d) {
     d->par[CC_BODY1_K] = CC_START_BODY1_K;
     d->par[CC_BODY2_K] = CC_START_BODY2_K;
     d->par[CC_PSI] = CC_START_PSI;
-    d->stop_when_invalid = CC_START_STOP_WHEN_INVALID;
-    d->closed_form_only = CC_START_CLOSED_FORM_ONLY;
+    d->set.stop_when_invalid = CC_START_STOP_WHEN_INVALID;
+    d->set.closed_form_only = CC_START_CLOSED_FORM_ONLY;
     d->history_nodes = CC_START_HISTORY_NODES;
-    d->F = CC_START_F;
-    d->dFdt = 0.0;
-    d->hist.valid = 1;
+    d->ms.u = CC_START_INPUT;
+    d->ms.dudt = 0.0;
+    cc_slave_start(NULL, 0, 0.0, &d->ms);
 }
 
 /* value reference -> index in cc_data.par, or -1 */
@@ -290,43 +298,29 @@ static const cc_constants *constants(cc_instance *inst, const char *fname, fmi2S
 
 static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
 
-/* What went wrong in a field solve (the text of history_field.py's FieldError where it has one) */
-static void field_problem(const cc_field *f, int rc, char *buf, size_t size) {
-    char r[40];
-    repr(f->fail_load, r);
-    if (rc == CC_FIELD_NOT_CONVERGED)
-        snprintf(buf, size, "history field: active set not converged in %d iterations (F = %s N)", f->fail_limit, r);
-    else if (rc == CC_FIELD_SINGULAR)
-        snprintf(buf, size, "history field: singular tridiagonal system (F = %s N)", r);
-    else
-        snprintf(buf, size, "history field: the grid spacing leaves the floating-point range (F = %s N)", r);
+/* The model state to evaluate with: the instance's after initialization; before, the unloaded
+ * history with the input set (into *tmp). */
+static const cc_model_state *model_state(const cc_instance *inst, cc_model_state *tmp) {
+    if (inst->d.initialized) return &inst->d.ms;
+    *tmp = inst->d.ms;
+    cc_slave_start(NULL, 0, inst->d.start_time, tmp);
+    return tmp;
 }
 
-/* The outputs for the current F, cached (direct feedthrough: the field's elastic response to a
- * new F is solved here and kept for the following fmi2DoStep).  NULL after logging an error and
- * entering the error state (a field that cannot be solved: never NaN outputs). */
-static const cc_outputs *outputs(cc_instance *inst, const cc_constants *c, const char *fname) {
+/* The outputs for the current input, cached (direct feedthrough: the field's elastic response
+ * to a new input is solved here and kept for the following fmi2DoStep).  NULL after logging an
+ * error and entering the error state (a field that cannot be solved: never NaN outputs). */
+static const cc_values *outputs(cc_instance *inst, const cc_constants *c, const char *fname) {
     if (!inst->out_fresh) {
-        if (!inst->d.initialized) { /* before initialization: the unloaded history */
-            cc_history h0;
-            memset(&h0, 0, sizeof h0);
-            h0.valid = 1;
-            cc_outputs_now(c, &h0, inst->d.F, &inst->out); /* provisional values are not cached */
-        } else {
-            const int rc = cc_contact_outputs(&inst->field, c, &inst->d.hist, &inst->d.fs, inst->field.I,
-                                              inst->field.P, inst->d.closed_form_only, inst->d.F, &inst->out);
-            if (rc) {
-                char msg[400], rF[40], rt[40];
-                field_problem(&inst->field, rc, msg, sizeof msg);
-                repr(inst->d.F, rF);
-                repr(inst->d.hist.time, rt);
-                cc_log(inst, fmi2Error, "%s: at t = %s s with F = %s N: %s: the outputs cannot be evaluated", fname,
-                       rt, rF, msg);
-                inst->d.machine = ST_ERROR;
-                return NULL;
-            }
-            inst->out_fresh = 1;
+        cc_model_state tmp;
+        cc_report rep;
+        rep.n_warnings = 0;
+        if (cc_slave_outputs(&inst->field, c, model_state(inst, &tmp), &inst->d.set, &inst->out, &rep)) {
+            cc_log(inst, fmi2Error, "%s: %s", fname, rep.error);
+            inst->d.machine = ST_ERROR;
+            return NULL;
         }
+        inst->out_fresh = inst->d.initialized; /* provisional values are not cached */
     }
     return &inst->out;
 }
@@ -430,7 +424,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
         FAIL(inst, "fmi2SetupExperiment: stopTime = %s s is before startTime = %s s", r2, r);
     }
     inst->d.start_time = startTime;
-    inst->d.hist.time = startTime;
+    inst->d.time = startTime;
     return fmi2OK;
 }
 
@@ -453,12 +447,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     if (field_memory(inst, runs_field(d) ? d->history_nodes : 0))
         FAIL(inst, "initialization refused: out of memory for the history field (%lu bytes, history_nodes = %d)",
              (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
-    memset(&d->hist, 0, sizeof d->hist);
-    d->hist.time = d->start_time;
-    d->hist.valid = 1;
-    cc_field_empty(&inst->field, &d->fs, runs_field(d) ? d->history_nodes : 0);
+    d->time = d->start_time;
+    cc_slave_start(&inst->field, runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
     d->initialized = 1;
-    d->negative_warned = d->invalid_warned = 0;
     d->machine = ST_STEP_COMPLETE;
     mark_dirty(inst);
     {
@@ -499,7 +490,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     cc_instance *inst = (cc_instance *)c;
     fmi2Status status = fmi2OK;
     const cc_constants *k = NULL;
-    const cc_outputs *o = NULL;
+    const cc_values *o = NULL;
     size_t i;
     CHECK_STATE(inst, MASK_GET, "fmi2GetReal");
     CHECK_ARRAY(inst, nvr, vr, "fmi2GetReal", "vr[]");
@@ -510,12 +501,18 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             value[i] = inst->d.par[p];
             continue;
         }
+        if (vr[i] == CC_VR_INPUT) {
+            value[i] = inst->d.ms.u;
+            continue;
+        }
         switch (vr[i]) {
-        case CC_VR_F: value[i] = inst->d.F; continue;
-        case CC_VR_F_INT: value[i] = inst->d.initialized ? inst->d.hist.F_int : 0.0; continue;
-        case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
+        case CC_VR_F_INT: value[i] = inst->d.initialized ? inst->d.ms.hist.F_int : 0.0; continue;
+        case CC_VR_F: case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
         case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
         case CC_VR_STRAIN:
+#ifdef CC_VR_STIFFNESS
+        case CC_VR_STIFFNESS:
+#endif
             break;
         default:
             FAIL(inst, "fmi2GetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
@@ -533,18 +530,22 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         }
         if (!o && !(o = outputs(inst, k, "fmi2GetReal"))) return fmi2Error;
         switch (vr[i]) {
+        case CC_VR_F: value[i] = o->F; break;
         case CC_VR_DELTA0: value[i] = o->delta0; break;
         case CC_VR_A: value[i] = o->a; break;
         case CC_VR_B: value[i] = o->b; break;
         case CC_VR_P_MAX: value[i] = o->p_max; break;
         case CC_VR_STRAIN: value[i] = o->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); break;
+#ifdef CC_VR_STIFFNESS
+        case CC_VR_STIFFNESS: value[i] = o->stiffness; break;
+#endif
         default: value[i] = o->contact_area; break;
         }
         if (!isfinite(value[i])) {
             char r[40];
-            repr(inst->d.F, r);
-            FAIL(inst, "fmi2GetReal: %s is not finite with F = %s N (load out of floating-point range)",
-                 variable_name(vr[i]), r);
+            repr(inst->d.ms.u, r);
+            FAIL(inst, "fmi2GetReal: %s is not finite with " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " (" CC_INPUT_NOUN
+                       " out of floating-point range)", variable_name(vr[i]), r);
         }
     }
     return status;
@@ -574,12 +575,12 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     CHECK_ARRAY(inst, nvr, value, "fmi2GetBoolean", "value[]");
     for (i = 0; i < nvr; i++) {
         if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
-            value[i] = inst->d.stop_when_invalid ? fmi2True : fmi2False;
+            value[i] = inst->d.set.stop_when_invalid ? fmi2True : fmi2False;
         } else if (vr[i] == CC_VR_CLOSED_FORM_ONLY) {
-            value[i] = inst->d.closed_form_only ? fmi2True : fmi2False;
+            value[i] = inst->d.set.closed_form_only ? fmi2True : fmi2False;
         } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
             const cc_constants *k = constants(inst, "fmi2GetBoolean", &status);
-            const cc_outputs *o;
+            const cc_values *o;
             if (!k) return status;
             if (!(o = outputs(inst, k, "fmi2GetBoolean"))) return fmi2Error;
             value[i] = (vr[i] == CC_VR_VALID ? o->valid : o->unloading) ? fmi2True : fmi2False;
@@ -611,13 +612,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     CHECK_ARRAY(inst, nvr, value, "fmi2SetReal", "value[]");
     for (i = 0; i < nvr; i++) {
         const int p = parameter_index(vr[i]);
-        if (vr[i] == CC_VR_F) {
+        if (vr[i] == CC_VR_INPUT) {
             if (!isfinite(value[i])) {
                 repr(value[i], r);
-                FAIL(inst, "load F = %s N is not finite: value refused (the load must be a finite number)", r);
+                FAIL(inst, CC_INPUT_NOUN " " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " is not finite: value refused (the "
+                     CC_INPUT_NOUN " must be a finite number)", r);
             }
-            inst->d.F = value[i];
-            inst->d.dFdt = 0.0; /* a new value holds unless a derivative is set after it */
+            inst->d.ms.u = value[i];
+            inst->d.ms.dudt = 0.0; /* a new value holds unless a derivative is set after it */
             mark_dirty(inst);
         } else if (p >= 0) {
             if (!(inst->d.machine & MASK_SET_PARAMETER))
@@ -667,8 +669,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
             if (!(inst->d.machine & MASK_SET_PARAMETER))
                 FAIL(inst, "fmi2SetBoolean: %s is a fixed parameter: it cannot be set in the %s state",
                      variable_name(vr[i]), state_name(inst->d.machine));
-            if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.stop_when_invalid = value[i] != fmi2False;
-            else inst->d.closed_form_only = value[i] != fmi2False;
+            if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.set.stop_when_invalid = value[i] != fmi2False;
+            else inst->d.set.closed_form_only = value[i] != fmi2False;
             mark_dirty(inst);
         } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
             FAIL(inst, "fmi2SetBoolean: %s (value reference %u) is an output: it cannot be set", variable_name(vr[i]),
@@ -702,9 +704,9 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     int n;
     CHECK_STATE(inst, ST_ANY, "fmi2GetFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2GetFMUstate: argument FMUstate is NULL");
-    n = inst->d.fs.nodes;
+    n = inst->d.ms.fs.nodes;
     copy = (cc_state *)*FMUstate;
-    if (copy && copy->d.fs.nodes != n) { /* a state object of another size: replaced */
+    if (copy && copy->d.ms.fs.nodes != n) { /* a state object of another size: replaced */
         cc_free(inst, copy);
         *FMUstate = copy = NULL;
     }
@@ -727,7 +729,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     int n;
     CHECK_STATE(inst, ST_ANY, "fmi2SetFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SetFMUstate: argument FMUstate is NULL");
-    n = st->d.fs.nodes;
+    n = st->d.ms.fs.nodes;
     if (n > 0 && field_memory(inst, n))
         FAIL(inst, "fmi2SetFMUstate: out of memory for the history field (%lu bytes): state not restored",
              (unsigned long)cc_field_bytes(n));
@@ -761,7 +763,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     CHECK_STATE(inst, ST_ANY, "fmi2SerializedFMUstateSize");
     if (!FMUstate) FAIL(inst, "fmi2SerializedFMUstateSize: argument FMUstate is NULL");
     if (!size) FAIL(inst, "fmi2SerializedFMUstateSize: argument size is NULL");
-    *size = serialized_bytes(((const cc_state *)FMUstate)->d.fs.nodes);
+    *size = serialized_bytes(((const cc_state *)FMUstate)->d.ms.fs.nodes);
     return fmi2OK;
 }
 
@@ -803,23 +805,20 @@ static int finite_nonnegative(const double *v, int n) {
  * flags, non-finite numbers, constants that are not those of its parameters, a field that does
  * not belong to its settings) is refused all the same. */
 static const char *state_problem(const cc_data *d, const double *I, const double *P) {
-    const cc_history *hs = &d->hist;
-    const cc_field_state *fs = &d->fs;
+    const cc_field_state *fs = &d->ms.fs;
     const int running = d->machine == ST_STEP_COMPLETE || d->machine == ST_TERMINATED;
+    cc_constants c;
     if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
         return "machine state";
-    if (!(is_flag(d->stop_when_invalid) && is_flag(d->initialized) && is_flag(d->negative_warned) &&
-          is_flag(d->invalid_warned) && is_flag(hs->valid) && is_flag(d->closed_form_only) &&
+    if (!(is_flag(d->set.stop_when_invalid) && is_flag(d->initialized) && is_flag(d->set.closed_form_only) &&
           is_flag(fs->has_unloaded)))
         return "flags";
     if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
-    if (!(isfinite(d->F) && isfinite(d->dFdt) && isfinite(d->start_time))) return "load or start time";
-    if (history_problem(hs) != NULL) return "load history";
+    if (!(isfinite(d->ms.u) && isfinite(d->ms.dudt) && isfinite(d->start_time) && isfinite(d->time)))
+        return CC_INPUT_NOUN " or time";
     if (d->initialized) {
-        cc_constants c;
         char msg[512];
         if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
-        if (hs->p0_end != cc_p0(&c, hs->KF_end)) return "load history";
         if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) return "history_nodes";
     }
     if (fs->nodes != (d->initialized && runs_field(d) ? d->history_nodes : 0)) return "history field size";
@@ -828,7 +827,7 @@ static const char *state_problem(const cc_data *d, const double *I, const double
         return "history field";
     if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
         return "history field";
-    return NULL;
+    return cc_slave_state_problem(d->initialized ? &c : NULL, &d->ms);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
@@ -839,7 +838,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     CHECK_STATE(inst, ST_ANY, "fmi2SerializeFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SerializeFMUstate: argument FMUstate is NULL");
     if (!serializedState) FAIL(inst, "fmi2SerializeFMUstate: argument serializedState is NULL");
-    n = st->d.fs.nodes;
+    n = st->d.ms.fs.nodes;
     expected = serialized_bytes(n);
     if (size != expected)
         FAIL(inst, "fmi2SerializeFMUstate: size = %lu, expected %lu (fmi2SerializedFMUstateSize)",
@@ -894,7 +893,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (get_u32(blob + 16) != lo || get_u32(blob + 20) != hi)
         FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
     memcpy(&tmp, blob + CC_STATE_HEADER + CC_STATE_PREFIX, sizeof tmp);
-    if (tmp.fs.nodes != (int)n) FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (history field size): refused");
+    if (tmp.ms.fs.nodes != (int)n) FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (history field size): refused");
     if (tmp.history_nodes != inst->d.history_nodes)
         FAIL(inst, "fmi2DeSerializeFMUstate: the FMU state has history_nodes = %d, this instance %d: refused (set "
                    "history_nodes = %d before fmi2ExitInitializationMode to restore it)", tmp.history_nodes,
@@ -914,13 +913,76 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2OK;
 }
 
+/* the value of the Real output vr in v (values or derivatives); 0 if vr is not a Real output
+ * (the callers treat the input first) */
+static int real_output_of(const cc_instance *inst, fmi2ValueReference vr, const cc_values *v, double *value) {
+    switch (vr) {
+    case CC_VR_F: *value = v->F; return 1;
+    case CC_VR_DELTA0: *value = v->delta0; return 1;
+    case CC_VR_A: *value = v->a; return 1;
+    case CC_VR_B: *value = v->b; return 1;
+    case CC_VR_P_MAX: *value = v->p_max; return 1;
+    case CC_VR_CONTACT_AREA: *value = v->contact_area; return 1;
+    case CC_VR_STRAIN: *value = v->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); return 1;
+#ifdef CC_VR_STIFFNESS
+    case CC_VR_STIFFNESS: *value = v->stiffness; return 1;
+#endif
+    case CC_VR_THETA: *value = 0.0; return 1; /* depends on parameters only */
+    default: return 0;
+    }
+}
+
+/* FMI 2.0 section 2.1.9: dvUnknown = J dvKnown with J the partial derivatives of the unknowns
+ * (Real outputs) with respect to the knowns (the input), at the current state. */
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
     cc_instance *inst = (cc_instance *)c;
-    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
-    CHECK_STATE(inst, ST_ANY, "fmi2GetDirectionalDerivative");
-    FAIL(inst, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative = false)");
+    fmi2Status status = fmi2OK;
+    const cc_constants *k;
+    cc_model_state tmp;
+    cc_values dd;
+    cc_report rep;
+    double seed = 0.0;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi2GetDirectionalDerivative");
+    CHECK_ARRAY(inst, nUnknown, vUnknown_ref, "fmi2GetDirectionalDerivative", "vUnknown_ref[]");
+    CHECK_ARRAY(inst, nUnknown, dvUnknown, "fmi2GetDirectionalDerivative", "dvUnknown[]");
+    CHECK_ARRAY(inst, nKnown, vKnown_ref, "fmi2GetDirectionalDerivative", "vKnown_ref[]");
+    CHECK_ARRAY(inst, nKnown, dvKnown, "fmi2GetDirectionalDerivative", "dvKnown[]");
+    for (i = 0; i < nKnown; i++) {
+        if (vKnown_ref[i] != CC_VR_INPUT)
+            FAIL(inst, "fmi2GetDirectionalDerivative: known value reference %u (%s) is not the input "
+                       CC_INPUT_NAME ": only derivatives with respect to the input are provided",
+                 (unsigned)vKnown_ref[i], variable_name(vKnown_ref[i]));
+        if (!isfinite(dvKnown[i])) {
+            char r[40];
+            repr(dvKnown[i], r);
+            FAIL(inst, "fmi2GetDirectionalDerivative: seed dvKnown[%u] = %s for " CC_INPUT_NAME " is not finite",
+                 (unsigned)i, r);
+        }
+        seed += dvKnown[i];
+    }
+    if (nUnknown == 0) return fmi2OK;
+    if (!(k = constants(inst, "fmi2GetDirectionalDerivative", &status))) return status;
+    rep.n_warnings = 0;
+    if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &dd, &rep))
+        FAIL(inst, "fmi2GetDirectionalDerivative: %s", rep.error);
+    for (i = 0; i < nUnknown; i++) {
+        double d;
+        if (vUnknown_ref[i] == CC_VR_INPUT) {
+            d = 1.0;
+        } else if (!real_output_of(inst, vUnknown_ref[i], &dd, &d)) {
+            FAIL(inst, "fmi2GetDirectionalDerivative: unknown value reference %u (%s) is not a Real output",
+                 (unsigned)vUnknown_ref[i], variable_name(vUnknown_ref[i]));
+        }
+        dvUnknown[i] = d * seed;
+        if (!isfinite(dvUnknown[i]))
+            FAIL(inst, "fmi2GetDirectionalDerivative: the derivative of %s is not finite (" CC_INPUT_NOUN
+                       " out of floating-point range)", variable_name(vUnknown_ref[i]));
+    }
+    /* the history field's tangent used the solver's work arrays: the cached outputs stay valid */
+    return fmi2OK;
 }
 
 /* ------------------------------------------------------------------------ */
@@ -937,17 +999,19 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     CHECK_ARRAY(inst, nvr, order, "fmi2SetRealInputDerivatives", "order[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2SetRealInputDerivatives", "value[]");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != CC_VR_F)
+        if (vr[i] != CC_VR_INPUT)
             FAIL(inst, "fmi2SetRealInputDerivatives: value reference %u (%s) is not a Real input", (unsigned)vr[i],
                  variable_name(vr[i]));
         if (order[i] != 1)
-            FAIL(inst, "fmi2SetRealInputDerivatives: order = %d for F: only first-order derivatives are supported "
-                       "(maxOutputDerivativeOrder = 1, linear interpolation of the input)", (int)order[i]);
+            FAIL(inst, "fmi2SetRealInputDerivatives: order = %d for " CC_INPUT_NAME ": only first-order derivatives "
+                       "are supported (maxOutputDerivativeOrder = 1, linear interpolation of the input)",
+                 (int)order[i]);
         if (!isfinite(value[i])) {
             repr(value[i], r);
-            FAIL(inst, "input derivative dF/dt = %s N/s is not finite: value refused", r);
+            FAIL(inst, "input derivative d" CC_INPUT_NAME "/dt = %s " CC_INPUT_UNIT "/s is not finite: value refused",
+                 r);
         }
-        inst->d.dFdt = value[i];
+        inst->d.ms.dudt = value[i];
     }
     return fmi2OK;
 }
@@ -955,7 +1019,8 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
     cc_instance *inst = (cc_instance *)c;
-    cc_outputs dout;
+    cc_values dout;
+    cc_report rep;
     size_t i;
     CHECK_STATE(inst, MASK_GET_OUTPUT_DERIVATIVES, "fmi2GetRealOutputDerivatives");
     CHECK_ARRAY(inst, nvr, vr, "fmi2GetRealOutputDerivatives", "vr[]");
@@ -965,36 +1030,19 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     if (!inst->d.initialized)
         FAIL(inst, "fmi2GetRealOutputDerivatives: not available before fmi2ExitInitializationMode (the instance "
                    "entered the error state before initialization)");
-    {
-        const int rc = cc_contact_output_derivatives(&inst->field, &inst->d.c, &inst->d.hist, &inst->d.fs,
-                                                     inst->d.F, inst->d.dFdt, &dout);
-        if (rc) {
-            char msg[400], rF[40], rt[40];
-            field_problem(&inst->field, rc, msg, sizeof msg);
-            repr(inst->d.F, rF);
-            repr(inst->d.hist.time, rt);
-            FAIL(inst, "fmi2GetRealOutputDerivatives: at t = %s s with F = %s N: %s", rt, rF, msg);
-        }
-    }
+    rep.n_warnings = 0;
+    if (cc_slave_output_derivatives(&inst->field, &inst->d.c, &inst->d.ms, &inst->d.set, &dout, &rep))
+        FAIL(inst, "fmi2GetRealOutputDerivatives: %s", rep.error);
     for (i = 0; i < nvr; i++) {
         if (order[i] != 1)
             FAIL(inst, "fmi2GetRealOutputDerivatives: order = %d for %s: only first-order derivatives are provided",
                  (int)order[i], variable_name(vr[i]));
-        switch (vr[i]) {
-        case CC_VR_DELTA0: value[i] = dout.delta0; break;
-        case CC_VR_A: value[i] = dout.a; break;
-        case CC_VR_B: value[i] = dout.b; break;
-        case CC_VR_P_MAX: value[i] = dout.p_max; break;
-        case CC_VR_CONTACT_AREA: value[i] = dout.contact_area; break;
-        case CC_VR_STRAIN: value[i] = dout.delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); break;
-        case CC_VR_THETA: value[i] = 0.0; break;
-        default:
+        if (vr[i] == CC_VR_INPUT || !real_output_of(inst, vr[i], &dout, &value[i]))
             FAIL(inst, "fmi2GetRealOutputDerivatives: value reference %u (%s) is not a Real output", (unsigned)vr[i],
                  variable_name(vr[i]));
-        }
         if (!isfinite(value[i]))
-            FAIL(inst, "fmi2GetRealOutputDerivatives: d%s/dt is not finite (load out of floating-point range)",
-                 variable_name(vr[i]));
+            FAIL(inst, "fmi2GetRealOutputDerivatives: d%s/dt is not finite (" CC_INPUT_NOUN
+                       " out of floating-point range)", variable_name(vr[i]));
     }
     return fmi2OK;
 }
@@ -1003,16 +1051,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     cc_instance *inst = (cc_instance *)c;
     cc_data *d;
-    cc_history next;
-    cc_field_state fs_next;
-    fmi2Status status = fmi2OK;
+    cc_report rep;
+    fmi2Status status;
     const double t = currentCommunicationPoint, h = communicationStepSize;
-    char rt[40], rh[40], rF[40];
-    int n_tension, app_valid, shrinks_now, has_unloaded;
+    char rt[40], rh[40], ru[40];
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2DoStep");
     d = &inst->d;
-#define REPRS() (repr(t, rt), repr(h, rh), repr(d->F, rF)) /* formatted only when a message is logged */
+#define REPRS() (repr(t, rt), repr(h, rh), repr(d->ms.u, ru)) /* formatted only when a message is logged */
     if (!isfinite(t)) {
         REPRS();
         FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s is not finite: step refused", rt);
@@ -1026,132 +1072,31 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         FAIL(inst, "fmi2DoStep: the step of %s s from %s s ends beyond the floating-point range: step refused", rh,
              rt);
     }
-    if (fabs(t - d->hist.time) > 1e-9 * (1.0 + fabs(d->hist.time))) {
+    if (fabs(t - d->time) > 1e-9 * (1.0 + fabs(d->time))) {
         char re[40];
         REPRS();
-        repr(d->hist.time, re);
+        repr(d->time, re);
         FAIL(inst, "fmi2DoStep: currentCommunicationPoint = %s s, expected %s s (the end of the last step): "
                    "step refused", rt, re);
     }
-    /* the extrapolated input F + dF/dt h, refused before anything changes when it (or dF/dt h)
-     * leaves the floating-point range: no non-finite load ever reaches the law or the state */
-    if (d->dFdt != 0.0 && !(isfinite(d->dFdt * h) && isfinite(d->F + d->dFdt * h))) {
+    /* the extrapolated input u + du/dt h, refused before anything changes when it (or du/dt h)
+     * leaves the floating-point range: no non-finite input ever reaches the law or the state */
+    if (d->ms.dudt != 0.0 && !(isfinite(d->ms.dudt * h) && isfinite(d->ms.u + d->ms.dudt * h))) {
         char rd[40], re[40];
         REPRS();
-        repr(d->dFdt, rd);
-        repr(d->F + d->dFdt * h, re);
-        FAIL(inst, "fmi2DoStep: the extrapolated load F + dF/dt h = %s N + %s N/s * %s s = %s N at t + h is not "
-                   "finite: step refused (the state is unchanged)", rF, rd, rh, re);
+        repr(d->ms.dudt, rd);
+        repr(d->ms.u + d->ms.dudt * h, re);
+        FAIL(inst, "fmi2DoStep: the extrapolated " CC_INPUT_NOUN " " CC_INPUT_NAME " + d" CC_INPUT_NAME "/dt h = %s "
+                   CC_INPUT_UNIT " + %s " CC_INPUT_UNIT "/s * %s s = %s " CC_INPUT_UNIT " at t + h is not finite: "
+                   "step refused (the state is unchanged)", ru, rd, rh, re);
     }
-    /* tension */
-    if (d->F < 0.0) {
-        if (!d->negative_warned) {
-            REPRS();
-            d->negative_warned = 1;
-            cc_log(inst, fmi2Warning,
-                   "load F = %s N < 0 at t = %s s: tension carries no contact; contact outputs are zero and the "
-                   "load history takes F as 0", rF, rt);
-            status = fmi2Warning;
-        }
-    } else {
-        d->negative_warned = 0;
+    rep.n_warnings = 0;
+    {
+        const int failed = cc_slave_step(&inst->field, &d->c, &d->ms, &d->set, t, h, &rep);
+        status = log_warnings(inst, &rep);
+        if (failed) FAIL(inst, "%s", rep.error);
     }
-    /* validity at the application of F: closed_form_only only (otherwise unloading follows the
-     * history field and the outputs stay valid) */
-    app_valid = cc_application_is_valid(&d->c, &d->hist, d->F);
-    if (d->closed_form_only && d->hist.valid && !app_valid) {
-        char r1[40], r2[40];
-        REPRS();
-        repr(cc_KF_now(&d->c, &d->hist, d->F), r1);
-        repr(d->hist.KF_max, r2);
-        if (d->stop_when_invalid) {
-            FAIL(inst, "applying F = %s N at t = %s s puts K F = %s N below its largest value so far, %s N: the "
-                       "contact zone shrinks, outside the closed form's validity (closed_form_only = true); "
-                       "stop_when_invalid = true: step refused", rF, rt, r1, r2);
-        }
-        if (!d->invalid_warned) {
-            d->invalid_warned = 1;
-            cc_log(inst, fmi2Warning,
-                   "applying F = %s N at t = %s s puts K F = %s N below its largest value so far, %s N: the contact "
-                   "zone shrinks, outside the closed form's validity (closed_form_only = true); valid = false from "
-                   "now on", rF, rt, r1, r2);
-            status = fmi2Warning;
-        }
-    }
-    shrinks_now = cc_shrinks(&d->c, &d->hist, d->F);
-    next = d->hist;
-    next.time = t;
-    if (d->dFdt == 0.0) {
-        cc_step_held(&d->c, &next, d->F, h);
-        n_tension = 0;
-    } else {
-        const int was_valid = app_valid; /* the application of F kept the history valid */
-        n_tension = cc_step_linear(&d->c, &next, d->F, d->dFdt, h);
-        if (d->closed_form_only && was_valid && !next.valid) {
-            char rd[40];
-            REPRS();
-            repr(d->dFdt, rd);
-            if (d->stop_when_invalid)
-                FAIL(inst, "the load F = %s N + %s N/s (t - %s s) puts K F below its largest value within the step "
-                           "of %s s: the contact zone shrinks, outside the closed form's validity (closed_form_only "
-                           "= true); stop_when_invalid = true: step refused", rF, rd, rt, rh);
-            if (!d->invalid_warned) {
-                d->invalid_warned = 1;
-                cc_log(inst, fmi2Warning,
-                       "the load F = %s N + %s N/s (t - %s s) puts K F below its largest value within the step of "
-                       "%s s: the contact zone shrinks, outside the closed form's validity (closed_form_only = "
-                       "true); valid = false from now on", rF, rd, rt, rh);
-                status = fmi2Warning;
-            }
-        }
-        if (n_tension > 0 && d->F >= 0.0 && !d->negative_warned) {
-            char rd[40];
-            REPRS();
-            repr(d->dFdt, rd);
-            d->negative_warned = 1;
-            cc_log(inst, fmi2Warning,
-                   "the load F = %s N + %s N/s (t - %s s) falls below 0 within the step of %s s: tension carries "
-                   "no contact; the load history takes F as 0 there", rF, rd, rt, rh);
-            status = fmi2Warning;
-        }
-    }
-    if (history_problem(&next) != NULL) {
-        char rk[40];
-        REPRS();
-        repr(next.KF_end, rk);
-        FAIL(inst, "fmi2DoStep: load F = %s N over %s s leaves the floating-point range (K F = %s N): step refused",
-             rF, rh, rk);
-    }
-    /* ContactHistory._advance: the zone has shrunk at the application of F or within the step */
-    has_unloaded = d->fs.has_unloaded || shrinks_now || next.KF_end < next.KF_max * (1.0 - CC_VALIDITY_RTOL);
-    fs_next = d->fs;
-    if (d->fs.nodes > 0) {
-        /* K F at its largest value throughout the step: no obstacle problem (ContactHistory._advance) */
-        const int loading = !(shrinks_now || next.KF_end < next.KF_max * (1.0 - CC_VALIDITY_RTOL));
-        const int rc = loading ? cc_field_advance_loading(&inst->field, &d->c, &d->fs, d->hist.F_int, d->F, d->dFdt, h,
-                                                          &fs_next)
-                               : cc_field_advance(&inst->field, &d->c, &d->fs, d->F, d->dFdt, h, &fs_next);
-        int j, finite = rc == CC_FIELD_OK && isfinite(fs_next.delta0);
-        if (rc) {
-            char msg[400];
-            REPRS();
-            field_problem(&inst->field, rc, msg, sizeof msg);
-            FAIL(inst, "fmi2DoStep: at t = %s s with F = %s N: %s: step refused", rt, rF, msg);
-        }
-        for (j = 0; j < fs_next.nodes && finite; j++)
-            finite = isfinite(inst->field.I_next[j]) && isfinite(inst->field.P_next[j]);
-        if (!finite) {
-            REPRS();
-            FAIL(inst, "fmi2DoStep: load F = %s N held for %s s from t = %s s overflows the history field: step "
-                       "refused", rF, rh, rt);
-        }
-        cc_field_commit(&inst->field);
-    }
-    if (d->dFdt != 0.0) d->F = d->F + d->dFdt * h; /* the extrapolated input at t + h */
-    next.time = t + h;
-    fs_next.has_unloaded = has_unloaded;
-    d->hist = next;
-    d->fs = fs_next;
+    d->time = t + h;
     mark_dirty(inst);
     return status;
 #undef REPRS
@@ -1177,7 +1122,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     CHECK_STATE(inst, MASK_STATUS, "fmi2GetRealStatus");
     if (!value) FAIL(inst, "fmi2GetRealStatus: argument value is NULL");
     if (s == fmi2LastSuccessfulTime) {
-        *value = inst->d.hist.time;
+        *value = inst->d.time;
         return fmi2OK;
     }
     cc_log(inst, fmi2Discard, "fmi2GetRealStatus: status kind %d is not available", (int)s);

@@ -663,3 +663,26 @@ void cc_output_derivatives(const cc_constants *c, const cc_history *st, double F
         d->p_max = pc > 0.0 ? (2.0 / 3.0) * p0 * r - c->chi * pc : 0.0;
     }
 }
+
+void cc_load_derivatives(const cc_constants *c, const cc_history *st, double F, cc_outputs *d) {
+    cc_outputs o;
+    cc_outputs_now(c, st, F, &o);
+    d->valid = o.valid;
+    d->unloading = o.unloading;
+    d->KF = 0.0;
+    if (!(F > 0.0)) { /* no contact: the outputs are 0 for every F <= 0 (the derivative from below) */
+        d->a = d->b = d->delta0 = d->p_max = d->contact_area = 0.0;
+        return;
+    }
+    {
+        const double p0 = p0_now(c, st, o.KF);
+        const double pc = centre_pressure_at(st, p0);
+        d->KF = 1.0;                       /* d(K F)/dF at fixed int F, eq. 8.6 */
+        d->a = o.a / (6.0 * o.KF);         /* a = (K F / C)^(1/6), eq. 2.7Phb */
+        d->b = o.b / (6.0 * o.KF);
+        d->delta0 = o.delta0 / (3.0 * o.KF); /* delta0 = delta_coef a^2, eq. 2.3Ph */
+        d->contact_area = o.contact_area / (3.0 * o.KF);
+        /* P_c = p0 - chi J, J fixed: dP_c/dF = dp0/dF = (2/3) p0 / K F (eq. 3.11) */
+        d->p_max = pc > 0.0 ? (2.0 / 3.0) * p0 / o.KF : 0.0;
+    }
+}

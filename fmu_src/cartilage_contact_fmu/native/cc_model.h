@@ -99,4 +99,9 @@ int cc_step_linear(const cc_constants *c, cc_history *st, double F0, double dFdt
  * with load F and dF/dt applied now (0 for F <= 0). */
 void cc_output_derivatives(const cc_constants *c, const cc_history *st, double F, double dFdt, cc_outputs *dout);
 
+/* Partial derivatives of a, b, delta0, p_max, contact_area with respect to the load F applied now,
+ * the history (int F, J) fixed: a = (K F / C)^(1/6) gives da/dF = a / (6 K F), delta0 and the area
+ * go as a^2, dp_max/dF = (2/3) p0 / K F (0 for F <= 0, where the outputs are 0). */
+void cc_load_derivatives(const cc_constants *c, const cc_history *st, double F, cc_outputs *d);
+
 #endif

@@ -1,0 +1,1 @@
+/* CartilageContactApproachNative model file: in progress */
