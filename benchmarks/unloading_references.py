@@ -12,7 +12,10 @@ contact_area,p_max``, SI units) for the cases of ``tests/test_unloading_accuracy
   parameters (``knee_medial`` preset values, s > 1);
 * ``step_drop_s1``, ``step_drop_knee``: ``step_drop`` with s = 1 (body1 R1 = R2 =
   0.02 m, body2 R1 = R2 = 0.2 m) and with the knee parameters (s > 1);
-* ``step_drop_psi``: ``step_drop`` with misaligned bones, psi = 0.4 rad.
+* ``step_drop_psi``: ``step_drop`` with misaligned bones, psi = 0.4 rad;
+* ``approach_drop``, ``approach_drop_s1`` (displacement control, for
+  ``tests/test_approach_unloading.py``): the approach of 1000 N held for 1/chi,
+  then 85 % of it for 1/chi; default parameters and s = 1.
 
 Held inputs, as an FMI 2.0 master without input derivatives sets them: the load
 ``F_n`` set before ``doStep(t_n, h)`` holds on ``[t_n, t_n + h)``.  The solver's
@@ -40,6 +43,8 @@ The shipped references were written by (each file's header names its command)::
     python benchmarks/unloading_references.py --cases step_drop_knee --grid 512 --check 384
     python benchmarks/unloading_references.py --cases gait --grid 256 --check 192
     python benchmarks/unloading_references.py --cases gait --grid 384 --check-csv tests/data/unloading/gait.csv
+
+    python benchmarks/unloading_references.py --cases approach_drop approach_drop_s1 --grid 384 --check 256
 
 and the grid study by ``--cases step_drop --convergence 128 192 256 384 512``
 (likewise ``step_drop_knee``).  Runtime on a shared 2-core machine: about 100 s
@@ -104,6 +109,9 @@ class Case:
     params: ContactParameters
     t: np.ndarray
     F: np.ndarray
+    #: "force": ``F`` holds the loads; "approach": ``F`` holds the approaches delta0 [m]
+    #: (displacement control, ``ThinLayerSolver.step_approach``), the load is an output
+    control: str = "force"
 
 
 def fmi_parameters(p: ContactParameters) -> dict[str, float]:
@@ -121,6 +129,22 @@ def _step_drop(name: str, params: ContactParameters, what: str) -> Case:
         params,
         n * h,
         np.where(n < 40, 1000.0, 300.0),
+    )
+
+
+def _approach_drop(name: str, params: ContactParameters, what: str) -> Case:
+    """The approach of 1000 N applied (closed form, eq. (2.3Ph)) held for 1/chi, then 85 % of it."""
+    const = params.derived()
+    d_A = const.delta_coef * math.cbrt(1000.0 / const.C)  # delta0 = c a^2, a^6 = F / C at t = 0
+    h = 1.0 / (40.0 * const.chi)
+    n = np.arange(80)
+    return Case(
+        name,
+        f"approach of 1000 N ({d_A:.6g} m) held for 1/chi (40 steps), then 85 % of it for 1/chi (40 steps); {what}",
+        params,
+        n * h,
+        np.where(n < 40, d_A, 0.85 * d_A),
+        control="approach",
     )
 
 
@@ -174,6 +198,8 @@ def cases() -> dict[str, Case]:
     out["step_drop_psi"] = _step_drop(
         "step_drop_psi", MISALIGNED, "psi = 0.4 rad (misaligned bones), default otherwise"
     )
+    out["approach_drop"] = _approach_drop("approach_drop", DEFAULT, "default parameters (s < 1)")
+    out["approach_drop_s1"] = _approach_drop("approach_drop_s1", S_EQUAL_1, "s = 1")
     return out
 
 
@@ -230,7 +256,11 @@ def run_case(case: Case, n: int, eps_rel: float = EPS_REL, log=None, rows_only: 
     ``rows_only`` stops after that many communication points.
     """
     const = case.params.derived()
-    KF_max = KF_MARGIN * float(held_KF(case, const.chi).max())
+    approach = case.control == "approach"
+    if approach:  # K F = C (delta0/c)^3 (eqs. (2.3Ph), (2.7Phb))
+        KF_max = KF_MARGIN * const.C * float(case.F.max() / const.delta_coef) ** 3
+    else:
+        KF_max = KF_MARGIN * float(held_KF(case, const.chi).max())
     grid = grid_for_parameters(const, KF_max, n)
     solver = ThinLayerSolver(paraboloid_gap(case.params), grid, const.m, const.chi)
     nt, nF, rows = time_nodes(case, const.chi, eps_rel)
@@ -242,7 +272,7 @@ def run_case(case: Case, n: int, eps_rel: float = EPS_REL, log=None, rows_only: 
     t0 = time.perf_counter()
     worst = {"load_error": 0.0, "complementarity_error": 0.0}
     for k in range(last_node + 1):
-        r = solver.step(float(nt[k]), float(nF[k]))
+        r = solver.step_approach(float(nt[k]), float(nF[k])) if approach else solver.step(float(nt[k]), float(nF[k]))
         worst["load_error"] = max(worst["load_error"], r.load_error)
         worst["complementarity_error"] = max(worst["complementarity_error"], r.complementarity_error)
         i = row_of_node.get(k)
@@ -250,8 +280,8 @@ def run_case(case: Case, n: int, eps_rel: float = EPS_REL, log=None, rows_only: 
             continue
         g = r.geometry
         out["time"][i] = case.t[i]
-        out["F"][i] = case.F[i]
-        out["delta0"][i] = r.delta0 if r.F > 0.0 else 0.0
+        out["F"][i] = r.F if approach else case.F[i]
+        out["delta0"][i] = case.F[i] if approach else (r.delta0 if r.F > 0.0 else 0.0)
         out["a"][i], out["b"][i], out["contact_area"][i], out["p_max"][i] = g.a, g.b, g.area, r.p_max
         d = _diagnostics(solver.P.reshape(grid.shape), grid, r)
         d["theta"] = g.theta
@@ -259,7 +289,7 @@ def run_case(case: Case, n: int, eps_rel: float = EPS_REL, log=None, rows_only: 
         if log is not None and (i % max(1, n_rows // 20) == 0 or i == n_rows - 1):
             el = time.perf_counter() - t0
             print(
-                f"  [{case.name} n={n}] row {i + 1}/{n_rows} t = {case.t[i]:.6g} s F = {case.F[i]:.1f} N"
+                f"  [{case.name} n={n}] row {i + 1}/{n_rows} t = {case.t[i]:.6g} s F = {out['F'][i]:.1f} N"
                 f" a = {g.a * 1e3:.4f} mm nodes {d['contact_nodes']} ({el:.0f} s,"
                 f" {1e3 * el / (k + 1):.0f} ms/solve)",
                 file=log,
@@ -307,6 +337,11 @@ def write_csv(case: Case, res: dict, path: Path, eps_rel: float, command: str, c
         f" {res['solves']} solves in {res['seconds']:.0f} s; max load error {res['worst']['load_error']:.1e},"
         f" max LCP residual {res['worst']['complementarity_error']:.1e}.",
     ]
+    if case.control == "approach":
+        lines.append(
+            "# Displacement control (ThinLayerSolver.step_approach): delta0 is the held input (in place of F_n"
+            " above), F the solver's load."
+        )
     if check is not None:
         lines.append(f"# 2-D grid error (max over rows with F > 0): {check['text']}.")
     if pos:

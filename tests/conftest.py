@@ -42,3 +42,14 @@ def fmu(fmu_kind, fmus) -> Path:
 @pytest.fixture(scope="session")
 def python_fmu(fmus) -> Path:
     return fmus["python"]
+
+
+#: Approach-driven FMU kinds (keys of ``build_all``).
+APPROACH_KINDS: tuple[str, ...] = ("approach_python", "approach_native")
+
+
+@pytest.fixture(scope="session", params=APPROACH_KINDS, ids=APPROACH_KINDS)
+def approach_fmu(request, fmus) -> Path:
+    if request.param not in fmus:
+        pytest.fail(f"build_all did not build the {request.param!r} FMU")
+    return fmus[request.param]

@@ -133,3 +133,35 @@ def held_history(
                 out[side].setdefault(key, []).append(st[key])
         J = J_end
     return {side: {k: np.asarray(v) for k, v in d.items()} for side, d in out.items()}
+
+
+def approach_reference(p: dict[str, float], delta0, t: float, kinks=()) -> dict[str, float]:
+    """F, p_max, F_int at t for the approach ``delta0(tau)`` (callable), from eq. (8.7):
+    ``F = Y - chi int_0^t Y exp(-chi (t - tau)) dtau`` with ``Y = C (delta0/c)^3``
+    (eqs. (2.3Ph), (2.7Phb)), ``P_c = p0 - chi int p0 exp(...)`` (eq. (8.13)), and
+    ``F_int = int_0^t F`` as ``(Y - F)/chi``; by adaptive quadrature (constants from
+    the paper's formulas in fmu_reference)."""
+    c = constants(p)
+    cc = (1.0 / c["R1"] + c["s"] ** 2 / c["R2"]) / 8.0  # delta0 = cc a^2, eq. (2.3Ph)
+    chi = c["chi"]
+
+    def a2(tau):
+        return max(delta0(tau), 0.0) / cc
+
+    def Y(tau):
+        return c["C"] * a2(tau) ** 3
+
+    def p0(tau):
+        s = c["s"]
+        return c["m"] / 32.0 * s * s / (s * s + 1.0) * (1.0 / c["R1"] + s * s / c["R2"]) * a2(tau) ** 2
+
+    def conv(g):
+        cuts = [0.0, *sorted(k for k in kinks if 0.0 < k < t), t]
+        total = 0.0
+        for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+            v, _ = quad(lambda tau: g(tau) * math.exp(-chi * (t - tau)), lo, hi, epsabs=0.0, epsrel=1e-13, limit=200)
+            total += v
+        return total
+
+    YI = conv(Y)
+    return {"F": Y(t) - chi * YI, "p_max": p0(t) - chi * conv(p0), "F_int": YI, "a": math.sqrt(a2(t))}

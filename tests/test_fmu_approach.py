@@ -1,0 +1,212 @@
+"""The approach-driven FMUs (``CartilageContactApproach``, input delta0, output F)
+through fmpy: the model description, exactness against eq. (8.7) evaluated by
+quadrature, the stiffness against a finite difference, bad input, no contact,
+an unloading cycle and the FMU state."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+from fmu_reference import PARAMETER_SETS, approach_reference, parameters_from_md
+from fmu_runner import unpacked
+from numpy.testing import assert_allclose
+
+FAST = {"body1.k": 2e-13, "body2.k": 2e-13}  # chi ~ 0.2 1/s: creep within seconds
+
+EXPECTED = {
+    # name: (causality, variability, type, unit); the force table with input and first output swapped
+    "delta0": ("input", "continuous", "Real", "m"),
+    "F": ("output", "continuous", "Real", "N"),
+    "a": ("output", "continuous", "Real", "m"),
+    "b": ("output", "continuous", "Real", "m"),
+    "p_max": ("output", "continuous", "Real", "Pa"),
+    "contact_area": ("output", "continuous", "Real", "m2"),
+    "valid": ("output", "discrete", "Boolean", None),
+    "F_int": ("local", "continuous", "Real", "N.s"),
+    "body1.R1": ("parameter", "fixed", "Real", "m"),
+    "body1.R2": ("parameter", "fixed", "Real", "m"),
+    "body2.R1": ("parameter", "fixed", "Real", "m"),
+    "body2.R2": ("parameter", "fixed", "Real", "m"),
+    "body1.h": ("parameter", "fixed", "Real", "m"),
+    "body2.h": ("parameter", "fixed", "Real", "m"),
+    "body1.mu_s": ("parameter", "fixed", "Real", "Pa"),
+    "body2.mu_s": ("parameter", "fixed", "Real", "Pa"),
+    "body1.k": ("parameter", "fixed", "Real", "m4/(N.s)"),
+    "body2.k": ("parameter", "fixed", "Real", "m4/(N.s)"),
+    "stop_when_invalid": ("parameter", "fixed", "Boolean", None),
+    "R1": ("calculatedParameter", "fixed", "Real", "m"),
+    "R2": ("calculatedParameter", "fixed", "Real", "m"),
+    "s": ("calculatedParameter", "fixed", "Real", "1"),
+    "chi": ("calculatedParameter", "fixed", "Real", "1/s"),
+    "m": ("calculatedParameter", "fixed", "Real", "Pa/m3"),
+    "psi": ("parameter", "fixed", "Real", "rad"),
+    "theta": ("output", "discrete", "Real", "rad"),
+    "closed_form_only": ("parameter", "fixed", "Boolean", None),
+    "unloading": ("output", "discrete", "Boolean", None),
+    "history_nodes": ("parameter", "fixed", "Integer", None),
+    "strain": ("output", "continuous", "Real", "1"),
+    "stiffness": ("output", "continuous", "Real", "N/m"),
+}
+
+
+class Approach:
+    """One instance of an approach FMU (fmpy's default logger prints its messages)."""
+
+    def __init__(self, path, parameters=None):
+        md, folder = unpacked(str(path))
+        self.md = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="a"
+        )
+        self.slave.instantiate(loggingOn=True, callbacks=None)
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for name, value in (parameters or {}).items():
+            self.slave.setReal([self.vr[name]], [float(value)])
+        self.slave.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, delta0: float) -> None:
+        self.slave.setReal([self.vr["delta0"]], [delta0])
+
+    def get(self, *names: str) -> list[float]:
+        return self.slave.getReal([self.vr[n] for n in names])
+
+    def flag(self, name: str) -> bool:
+        return bool(self.slave.getBoolean([self.vr[name]])[0])
+
+    def step(self, delta0: float, h: float) -> None:
+        self.set(delta0)
+        self.slave.doStep(self.t, h)
+        self.t += h
+
+    def free(self) -> None:
+        self.slave.terminate()
+        self.slave.freeInstance()
+
+
+def test_model_description(approach_fmu):
+    assert validate_fmu(str(approach_fmu)) == []
+    md = read_model_description(str(approach_fmu))
+    assert md.modelName == "CartilageContactApproach"
+    got = {v.name: (v.causality, v.variability, v.type, v.unit) for v in md.modelVariables}
+    assert got == EXPECTED
+    assert [v.valueReference for v in md.modelVariables] == list(range(len(EXPECTED)))
+    by_name = {v.name: v for v in md.modelVariables}
+    for unknown in md.outputs:
+        expected = [] if unknown.variable.name == "theta" else [by_name["delta0"]]
+        assert unknown.dependencies == expected, unknown.variable.name
+
+
+@pytest.mark.parametrize("set_name", ["s<1", "s>1"])
+def test_held_approach_exact(approach_fmu, set_name):
+    """A staircase of held approaches (loading only) against eq. (8.7) by quadrature, 1e-10."""
+    overrides = {**PARAMETER_SETS[set_name], **FAST}
+    inst = Approach(approach_fmu, overrides)
+    p = parameters_from_md(inst.md, overrides)
+    try:
+        levels = [(0.0, 0.6e-3), (1.5, 1.0e-3), (4.0, 1.3e-3), (4.5, 1.3e-3), (9.0, 1.45e-3)]
+        times = [t for t, _ in levels] + [12.0]
+
+        for k, ((t0, d), t1) in enumerate(zip(levels, times[1:], strict=True)):
+
+            def delta0(tau: float, k: int = k) -> float:  # level j from t_j on, up to level k
+                return next(dj for tj, dj in reversed(levels[: k + 1]) if tau >= tj)
+
+            inst.set(d)
+            for when, label in ((t0, "start"), (None, "end")):
+                if when is None:
+                    inst.slave.doStep(t0, t1 - t0)
+                    when = t1
+                ref = approach_reference(p, delta0, when, times)
+                F, a, p_max, F_int = inst.get("F", "a", "p_max", "F_int")
+                for key, value in (("F", F), ("a", a), ("p_max", p_max), ("F_int", F_int)):
+                    assert_allclose(value, ref[key], rtol=1e-10, err_msg=f"{set_name} {key} at {label} t = {when}")
+                assert inst.flag("valid") and not inst.flag("unloading")
+    finally:
+        inst.free()
+
+
+def test_stiffness_matches_a_finite_difference(approach_fmu):
+    """``stiffness`` against a central difference of F (direct feedthrough: F is read
+    with the approach set, no step), in loading and in unloading."""
+    inst = Approach(approach_fmu, {**PARAMETER_SETS["s>1"], **FAST})
+    try:
+        for d in (0.8e-3, 1.2e-3, 1.4e-3):
+            inst.step(d, 1.0)
+        for d, unloading in ((1.45e-3, False), (1.25e-3, True)):
+            inst.set(d)
+            (k,) = inst.get("stiffness")
+            assert inst.flag("unloading") == unloading
+            eps = 1e-7 * d
+            inst.set(d + eps)
+            (Fp,) = inst.get("F")
+            inst.set(d - eps)
+            (Fm,) = inst.get("F")
+            assert_allclose(k, (Fp - Fm) / (2 * eps), rtol=1e-5, err_msg=f"stiffness, unloading = {unloading}")
+    finally:
+        inst.free()
+
+
+def test_unloading_cycle_and_no_contact(approach_fmu):
+    """Press, hold, withdraw part way (unloading: the field answers, F drops below the
+    elastic closed form's value), separate (delta0 <= 0: F = 0), press again."""
+    inst = Approach(approach_fmu, FAST)
+    try:
+        inst.step(1.2e-3, 2.0)
+        (F_held,) = inst.get("F")
+        inst.set(1.0e-3)
+        F_drop, a_drop, k_drop = inst.get("F", "a", "stiffness")
+        assert inst.flag("unloading") and inst.flag("valid")
+        assert 0.0 < F_drop < F_held and a_drop > 0.0 and k_drop > 0.0
+        for d in (0.0, -0.5e-3):
+            inst.step(d, 1.0)
+            assert inst.get("F", "a", "b", "p_max", "contact_area", "stiffness") == [0.0] * 6
+        inst.step(1.3e-3, 1.0)
+        assert not inst.flag("unloading")
+        assert all(math.isfinite(v) and v > 0.0 for v in inst.get("F", "a", "p_max", "stiffness"))
+    finally:
+        inst.free()
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
+def test_non_finite_approach_refused(approach_fmu, bad):
+    inst = Approach(approach_fmu, FAST)
+    try:
+        inst.step(1.0e-3, 1.0)
+        before = inst.get("F", "a", "F_int")
+        with pytest.raises(FMICallException) as excinfo:
+            inst.set(bad)
+        assert excinfo.value.function == "fmi2SetReal" and excinfo.value.status in (3, 4)  # Error, Fatal
+        assert inst.get("F", "a", "F_int") == before, "a refused approach changes nothing"
+    finally:
+        inst.slave.freeInstance()
+
+
+def test_serialized_state_continues_the_run(approach_fmu):
+    """Serialize after an unloading episode, restore into a new instance: the next
+    steps give the same outputs as the original instance."""
+    a = Approach(approach_fmu, FAST)
+    b = Approach(approach_fmu, FAST)
+    try:
+        for d in (1.0e-3, 1.3e-3, 1.1e-3):
+            a.step(d, 0.7)
+        blob = a.slave.serializeFMUstate(a.slave.getFMUstate())
+        b.slave.setFMUstate(b.slave.deSerializeFMUstate(blob))
+        b.t = a.t
+        for d in (1.05e-3, 1.35e-3):
+            a.step(d, 0.5)
+            b.step(d, 0.5)
+            assert a.get("F", "a", "p_max", "F_int", "stiffness") == b.get("F", "a", "p_max", "F_int", "stiffness")
+        if "Native" not in a.md.coSimulation.modelIdentifier:
+            assert json.loads(bytes(blob).decode())["format"] == "CartilageContactApproach/fmu-state/1"
+    finally:
+        a.free()
+        b.free()
