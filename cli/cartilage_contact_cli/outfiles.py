@@ -18,9 +18,17 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TextIO
 
-__all__ = ["atomic_output", "Terminated", "install_signal_handlers", "remove_pending"]
+__all__ = [
+    "atomic_output",
+    "Terminated",
+    "install_signal_handlers",
+    "remove_pending",
+    "deferred_signals",
+    "check_signals",
+]
 
 _PENDING: set[Path] = set()
+_DEFER = {"depth": 0, "received": None}
 
 
 class Terminated(BaseException):
@@ -31,17 +39,50 @@ class Terminated(BaseException):
         self.signum = signum
 
 
-def _raise_terminated(signum: int, frame) -> None:
+def _raise(signum: int) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Terminated(signum)
 
 
+def _handler(signum: int, frame) -> None:
+    if _DEFER["depth"] > 0:
+        _DEFER["received"] = signum  # raised by check_signals, outside the FMU
+        return
+    _raise(signum)
+
+
 def install_signal_handlers() -> None:
-    """Turn SIGTERM and SIGHUP into :class:`Terminated`, so that ``finally`` blocks run
-    (temporary files are removed) before the command exits."""
-    for name in ("SIGTERM", "SIGHUP"):
+    """Turn SIGINT into :class:`KeyboardInterrupt`, SIGTERM and SIGHUP into
+    :class:`Terminated`, so that ``finally`` blocks run (temporary files are removed)
+    before the command exits; inside :func:`deferred_signals` they wait for
+    :func:`check_signals`."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
         signum = getattr(signal, name, None)
-        if signum is not None and signal.getsignal(signum) in (signal.SIG_DFL, None):
-            signal.signal(signum, _raise_terminated)
+        if signum is not None and signal.getsignal(signum) in (signal.SIG_DFL, signal.default_int_handler, None):
+            signal.signal(signum, _handler)
+
+
+@contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM while the block runs code that must not be interrupted in
+    the middle (a pythonfmu FMU runs its Python code in this interpreter: an exception
+    raised there would put it in the fatal state); :func:`check_signals` raises them
+    at safe points, and the end of the block does."""
+    _DEFER["depth"] += 1
+    try:
+        yield
+    finally:
+        _DEFER["depth"] -= 1
+    check_signals()
+
+
+def check_signals() -> None:
+    """Raise the signal :func:`deferred_signals` held, if one came."""
+    signum = _DEFER["received"]
+    if signum is not None:
+        _DEFER["received"] = None
+        _raise(signum)
 
 
 def remove_pending() -> None:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import BuildError, InputError, number
 from .inputs import Load, ParameterSet
-from .outfiles import atomic_output
+from .outfiles import atomic_output, check_signals, deferred_signals
 
 __all__ = [
     "SIM_COLUMNS",
@@ -280,6 +280,7 @@ class FMUInstance:
         )
         self._instantiated = False
         self._failed = False  # a call returned fmi2Error: no fmi2Terminate then (FMI 2.0 state machine)
+        self._fatal = False
         try:
             self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
             self._instantiated = True
@@ -321,8 +322,9 @@ class FMUInstance:
         (the instance is then in the error state: :meth:`close` only frees it)."""
         try:
             self._fmu.doStep(currentCommunicationPoint=float(t), communicationStepSize=float(h))
-        except Exception:
+        except Exception as exc:
             self._failed = True
+            self._fatal = getattr(exc, "status", None) == 4  # fmi2Fatal: no further call, not even free
             raise
 
     def close(self) -> None:
@@ -332,9 +334,10 @@ class FMUInstance:
             try:
                 if not self._failed:
                     self._fmu.terminate()
-            except Exception:  # noqa: BLE001 (freeInstance below is allowed in every state)
+            except Exception:  # noqa: BLE001 (freeInstance below is allowed in every state but fatal)
                 pass
-            self._fmu.freeInstance()
+            if not self._fatal:
+                self._fmu.freeInstance()
         shutil.rmtree(self._unzipdir, ignore_errors=True)
 
     def __enter__(self) -> FMUInstance:
@@ -380,8 +383,9 @@ def run_fmu(
     loads = np.asarray(load.force(times), dtype=float)
     rows = np.zeros((len(times), 1 + len(REAL_OUTPUTS)))
     flags = np.zeros((len(times), 2), dtype=bool)
-    with FMUInstance(fmu_path, pset, stop=float(times[-1]), log=log) as inst:
+    with deferred_signals(), FMUInstance(fmu_path, pset, stop=float(times[-1]), log=log) as inst:
         for n, t in enumerate(times):
+            check_signals()  # Ctrl-C, SIGTERM: between two FMU calls
             inst.set_load(loads[n])
             rows[n, 0] = loads[n]
             rows[n, 1:], flags[n, 0], flags[n, 1] = inst.read()
