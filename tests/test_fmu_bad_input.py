@@ -380,3 +380,47 @@ def test_overflowing_load_refused_not_nan(instance):
     errors = instance.messages_with(ERROR)
     assert len(errors) == 1 and mentions(errors[0], "F", 1e300), errors
     assert instance.get("F_int") == F_int
+
+
+def test_fixed_parameter_set_after_initialization_refused(instance, fmu_kind):
+    """A fixed parameter set after fmi2ExitInitializationMode is refused with a status
+    that is not OK (pythonfmu: fmi2Fatal, its only error status outside fmi2DoStep;
+    native: fmi2Error), with a message naming it; the value is not taken."""
+    instance.initialize({})
+    h_before = instance.get("body1.h")
+    run_held(instance, [0.0], [700.0], 10.0)
+    before = instance.outputs()
+    with pytest.raises(FMICallException) as excinfo:
+        instance.set("body1.h", 3e-3)
+    assert excinfo.value.status == DIFFERENCES[fmu_kind].refused_call_status
+    errors = instance.messages_with(ERROR)
+    assert len(errors) == 1 and "body1.h" in errors[0] and "fixed parameter" in errors[0], errors
+    if not DIFFERENCES[fmu_kind].error_state:
+        assert instance.get("body1.h") == h_before and instance.outputs() == before
+
+
+@pytest.mark.parametrize("case", ["nan_sample", "output_interval_0"])
+def test_simulate_fmu_raises_instead_of_a_short_result(fmu, case, capsys):
+    """fmpy's simulate_fmu with a NaN input sample, or with output_interval = 0, ends in
+    an exception (never a silently truncated result); with debug logging the FMU's
+    message says why."""
+    from fmpy import simulate_fmu
+
+    times = [0.0, 1.0, 2.0]
+    loads = [100.0, math.nan if case == "nan_sample" else 200.0, 300.0]
+    signal = np.array(list(zip(times, loads, strict=True)), dtype=[("time", float), ("F", float)])
+    with pytest.raises(FMICallException) as excinfo:
+        simulate_fmu(
+            str(fmu),
+            stop_time=3.0,
+            output_interval=0.0 if case == "output_interval_0" else 0.5,
+            input=signal,
+            debug_logging=True,
+        )
+    printed = capsys.readouterr().out
+    if case == "nan_sample":
+        assert excinfo.value.function == "fmi2SetReal"
+        assert "not finite" in printed and "nan" in printed, printed
+    else:
+        assert excinfo.value.function == "fmi2DoStep"
+        assert "communication step size 0.0 s is invalid" in printed, printed
