@@ -40,11 +40,10 @@ def run(outdir: Path) -> np.ndarray:
     kept = run_sweep(pset, StepLoad(BODY_WEIGHT), T, varies, outdir / "thickness_permeability.csv")
     elapsed = time.perf_counter() - t0
     p = kept["p_max"]
-    names = ["h of both layers [m]", "k of both layers [m4/(N s)]"]
+    names = ["h of both layers [mm]", "k of both layers [m4/(N s)]"]
     title = f"knee_medial, step load {BODY_WEIGHT:.0f} N: peak pressure after {T / 60:g} min"
-    plot_sweep(
-        names, [v.values for v in varies], [v.log for v in varies], p, outdir / "thickness_permeability.png", title
-    )
+    shown = [varies[0].values * 1e3, varies[1].values]  # h in mm
+    plot_sweep(names, shown, [v.log for v in varies], p, outdir / "thickness_permeability.png", title)
     i, j = np.unravel_index(np.argmax(p), p.shape)
     k, m = np.unravel_index(np.argmin(p), p.shape)
     print(

@@ -231,3 +231,12 @@ def test_ramp_converges_to_load_history_with_fine_held_steps():
         assert errors[1] < 1e-5, (T, errors)
         order = np.log2(errors[0] / errors[1])
         assert 5.0 / 3.0 - 0.05 < order < 2.1, (T, errors, order)
+
+
+def test_figure_axes_in_mm_and_MPa():
+    """The figures show lengths in mm and moduli in MPa (the CSV stays SI)."""
+    from cartilage_contact_cli.cli import _label
+
+    assert _label("both.h") == ("both.h [mm]", 1e3)
+    assert _label("body1.mu_s") == ("body1.mu_s [MPa]", 1e-6)
+    assert _label("both.k")[1] == 1.0

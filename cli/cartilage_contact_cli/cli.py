@@ -372,8 +372,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         from .plotting import plot_sweep  # noqa: PLC0415
 
         title = f"{pset.source}: {load.describe()}; p_max at t = {T:g} s"
-        labels = [_label(name) for name in names]
-        plot_sweep(labels, [v.values for v in varies], [v.log for v in varies], kept["p_max"], png_path, title)
+        shown = [_label(name) for name in names]  # (label, factor): mm and MPa rather than m and Pa
+        values = [v.values * factor for v, (_, factor) in zip(varies, shown, strict=True)]
+        plot_sweep([lab for lab, _ in shown], values, [v.log for v in varies], kept["p_max"], png_path, title)
     _load_end_warning("sweep", load, T)
     for text in findings:
         _warn("sweep", text)
@@ -385,13 +386,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def _label(name: str) -> str:
-    """Axis label ``name [unit]`` from the FMI interface table."""
+def _label(name: str) -> tuple[str, float]:
+    """Axis label ``name [unit]`` from the FMI interface table, in the unit a figure shows
+    (mm for m, MPa for Pa), and the factor from SI to it."""
     from cartilage_contact_fmu.interface import VARIABLES  # noqa: PLC0415
 
+    from .plotting import display_unit  # noqa: PLC0415
+
     units = {v.name: v.unit for v in VARIABLES}
-    unit = units.get(name.replace("both.", "body1."))
-    return f"{name} [{unit}]" if unit else name
+    factor, unit = display_unit(units.get(name.replace("both.", "body1.")))
+    return (f"{name} [{unit}]" if unit else name), factor
 
 
 # ----------------------------------------------------------------------------- solve

@@ -14,18 +14,28 @@ from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Ellipse
+from matplotlib.patches import Ellipse, Patch
+from matplotlib.ticker import MaxNLocator
 
-__all__ = ["DPI", "SIZES", "plot_simulation", "plot_sweep", "plot_field", "invalid_spans", "save"]
+__all__ = ["DPI", "SIZES", "plot_simulation", "plot_sweep", "plot_field", "invalid_spans", "save", "display_unit"]
 
 DPI = 100
 #: (width, height) in pixels of each kind of figure.
 SIZES = {"simulate": (900, 900), "sweep2": (800, 640), "sweep1": (800, 500), "field": (1200, 800)}
 
 
-def _figure(kind: str) -> Figure:
+#: Units a figure shows instead of the SI unit of a value: (factor, unit).
+DISPLAY_UNITS = {"m": (1e3, "mm"), "Pa": (1e-6, "MPa")}
+
+
+def display_unit(unit: str | None) -> tuple[float, str | None]:
+    """``(factor, unit)`` to show a value of SI ``unit`` in a figure (m as mm, Pa as MPa)."""
+    return DISPLAY_UNITS.get(unit, (1.0, unit)) if unit else (1.0, unit)
+
+
+def _figure(kind: str, layout: str | None = None) -> Figure:
     w, h = SIZES[kind]
-    fig = Figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+    fig = Figure(figsize=(w / DPI, h / DPI), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
@@ -100,7 +110,10 @@ def plot_simulation(
             Line2D([], [], color="0.3", label="solid: thin-layer model (FMU default)"),
             Line2D([], [], color="0.3", label="dashed: closed form continued (closed_form_only)", **dashed),
         ]
-        fig.legend(handles=modes, loc="lower center", ncol=2, fontsize=9, frameon=False)
+        modes.append(
+            Patch(color="tab:purple", alpha=0.18, lw=0, label="unloading (K F below its largest value so far)")
+        )
+        fig.legend(handles=modes, loc="lower center", ncol=3, fontsize=8, frameon=False)
         k = len(cols["time"])  # a refused step may have cut the default run short
         for name, color, label in (
             ("a", "tab:blue", "a"),
@@ -119,9 +132,8 @@ def plot_simulation(
         ax.grid(alpha=0.3)
         for lo, hi in spans:
             ax.axvspan(lo * scale, hi * scale, color=shade, alpha=0.18, lw=0)
-    if spans:
-        box = {"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1.5}
-        axes[0].text(0.01, 0.92, note, transform=axes[0].transAxes, va="top", fontsize=9, color=shade, bbox=box)
+    if spans and compare is None:  # (with compare, the figure's legend names the shading)
+        axes[0].set_title(note, fontsize=9, color=shade, loc="left")
     fig.suptitle(title, fontsize=11)
     fig.tight_layout(rect=(0.0, 0.0 if compare is None else 0.03, 1.0, 1.0))
     save(fig, path)
@@ -150,9 +162,6 @@ def plot_sweep(
         ax = fig.subplots()
         x, y = axes_values[0], axes_values[1]
         mesh = ax.pcolormesh(x, y, p_max.T / 1e6, shading="nearest", cmap="viridis")
-        if min(p_max.shape) >= 2:
-            cs = ax.contour(x, y, p_max.T / 1e6, colors="white", linewidths=0.7)
-            ax.clabel(cs, fontsize=8, fmt="%.3g")
         fig.colorbar(mesh, ax=ax, label="peak pressure p_max [MPa]")
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
@@ -162,6 +171,11 @@ def plot_sweep(
             ax.set_yscale("log")
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
+    if len(names) == 2 and min(p_max.shape) >= 2:
+        # contours labelled once the layout is final: the gaps cut for the labels then
+        # match the labels (cut before, they are sized for other axes and open too wide)
+        cs = ax.contour(x, y, p_max.T / 1e6, colors="white", linewidths=0.8)
+        ax.clabel(cs, fontsize=8, fmt="%.3g", inline_spacing=2)
     save(fig, path)
 
 
@@ -178,7 +192,7 @@ def plot_field(
 
     ``pressure(x1, x2, t)`` [Pa] takes arrays [m]; ``semi_axes(t)`` gives (a, b) [m].
     """
-    fig = _figure("field")
+    fig = _figure("field", layout="constrained")
     k = len(times)
     axes_ab = [semi_axes(t) for t in times]
     extent = 1.1 * max(max(a, b) for a, b in axes_ab) or 1e-3
@@ -187,7 +201,11 @@ def plot_field(
     fields_ = [np.asarray(pressure(X1, X2, t)) for t in times]
     vmax = max(float(np.max(f)) for f in fields_) / 1e6 or 1.0
     grid = fig.add_gridspec(2, max(k, 2), height_ratios=(1.3, 1.0))
-    levels = np.linspace(0.0, vmax, 13)
+    levels = MaxNLocator(nbins=12).tick_values(0.0, vmax)  # round values: 0, 0.5, 1, ... MPa
+    levels = levels[levels <= vmax * (1 + 1e-9)]
+    if levels[-1] < vmax:
+        levels = np.append(levels, levels[-1] + (levels[1] - levels[0]))
+    ticks = levels.copy()
     levels[0] = 1e-9 * vmax  # P = 0 (no contact) is left white, every contact value coloured
     cmap = colormaps["magma_r"].with_extremes(under="white")
     mesh = None
@@ -201,7 +219,8 @@ def plot_field(
         if i == 0:
             ax.set_ylabel("x2 [mm]")
     if mesh is not None:
-        fig.colorbar(mesh, ax=fig.axes[:k], label="P [MPa]", shrink=0.9)
+        bar = fig.colorbar(mesh, ax=fig.axes[:k], label="P [MPa]", shrink=0.9)
+        bar.set_ticks(ticks[ticks > 0.0])
     ax1 = fig.add_subplot(grid[1, : max(k, 2) // 2])
     ax2 = fig.add_subplot(grid[1, max(k, 2) // 2 :])
     zero = np.zeros_like(x)
