@@ -36,9 +36,9 @@ transients after a change of the loading rate) and prints the error for three st
 **Stability.** The delay of half a step acts as a negative damping of about ``k h / 2`` (``k`` the
 FMU's ``stiffness`` output); the script prints it against the damper's ``c``.
 
-Run: ``python examples/cosim_opensim.py [--outdir DIR] [--fmu PATH] [--step H]`` (writes
-DIR/cosim_opensim.png and DIR/cosim_opensim.csv; without ``--fmu`` the FMUs are built into a
-temporary folder).  Prints the cost per step of each side in microseconds.
+Run: ``python examples/cosim_opensim.py [--outdir DIR] [--fmu python|native|PATH] [--step H]``
+(writes DIR/cosim_opensim.png and DIR/cosim_opensim.csv; ``python``, the default, and ``native``
+build that approach FMU into a temporary folder).  Prints the cost per step of each side in microseconds.
 """
 
 from __future__ import annotations
@@ -363,15 +363,19 @@ def law_constants() -> LawConstants:
     return LawConstants(C=const.C, c_d=const.delta_coef, chi=const.chi)
 
 
-def approach_fmu(path: Path | None, workdir: Path) -> Path:
-    """``path``, or the approach FMU built into ``workdir``."""
-    if path is not None:
-        return path
-    from cartilage_contact_fmu.build import build_all
-    from cartilage_contact_fmu.interface import APPROACH_MODEL_NAME
+def approach_fmu(spec: str, workdir: Path) -> Path:
+    """The approach FMU: ``"python"`` (pythonfmu) or ``"native"`` (C) built into ``workdir``, or a path."""
+    from cartilage_contact_fmu.interface import APPROACH
 
-    build_all(workdir)
-    return workdir / f"{APPROACH_MODEL_NAME}.fmu"
+    if spec == "python":
+        from cartilage_contact_fmu.build import build_python_fmu
+
+        return build_python_fmu(workdir, APPROACH)
+    if spec == "native":
+        from cartilage_contact_fmu.native_build import build_native_fmu
+
+        return build_native_fmu(workdir, APPROACH)
+    return Path(spec)
 
 
 def figure(result: CosimResult, path: Path) -> None:
@@ -407,7 +411,11 @@ def figure(result: CosimResult, path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--outdir", type=Path, default=Path(__file__).resolve().parent / "out")
-    parser.add_argument("--fmu", type=Path, default=None, help="the approach FMU (default: build one)")
+    parser.add_argument(
+        "--fmu",
+        default="python",
+        help="the approach FMU: python (default) or native, built here, or the path of an FMU file",
+    )
     parser.add_argument("--step", type=float, default=STEP, help=f"communication step [s] (default {STEP})")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -453,10 +461,13 @@ def main(argv: list[str] | None = None) -> int:
     for h in sorted(steps):
         e, b, x = steps[h]
         print(f"  h = {h * 1e3:5.2f} ms: {e:8.4f} N   (bound {b:.4f} N, expected {x:.4f} N)")
-    print("cost per step (microseconds, mean / median over the run):")
+    print(f"cost per step (microseconds, mean / median; {fmu.name}):")
+    steps_unloading = result.unloading[:-1]
     for name, cost in (
         ("OpenSim (override + Manager.integrate)", result.opensim_cost),
         ("FMU (setReal + getReal + doStep)", result.fmu_cost),
+        ("  FMU while loading", result.fmu_cost[~steps_unloading]),
+        ("  FMU while unloading", result.fmu_cost[steps_unloading]),
     ):
         print(f"  {name:40s} {cost.mean() * 1e6:8.1f} / {np.median(cost) * 1e6:8.1f}")
     print(f"figure: {args.outdir / 'cosim_opensim.png'}")
