@@ -151,7 +151,7 @@ def main() -> None:
     ax_load.set_xlim(0.0, t[-1])
     ax_load.set_ylabel("load F [N]")
     ax_load.set_xlabel("time [s]  (shaded: the stretch drawn below on the left)")
-    ax_load.legend(loc="upper right", fontsize=9)
+    ax_load.legend(loc="upper center", fontsize=9)  # over the quiet stretch near 30 s, clear of the shading
     ax_load.grid(alpha=0.3)
     styles = (
         ("closed form continued (FMU, closed_form_only)", closed, {"color": "tab:orange", "ls": "--", "lw": 1.4}),

@@ -190,8 +190,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     continued = None
 
     def fmu_log(status: str, message: str, run: str = "") -> None:
-        # errors are the reason of a refused step: reported with the refusal
-        if status != "error":
+        # errors are the reason of a refused step: reported with the refusal; the FMU's own
+        # plausibility warnings (at their first occurrence) are summed up by the command
+        # after the run, at the worst point (_plausibility)
+        if status != "error" and not message.startswith("plausibility"):
             _warn("simulate", f"FMU{run}: {message}" if status == "warning" else f"FMU{run} ({status}): {message}")
 
     try:

@@ -108,10 +108,10 @@ def plot_simulation(
         axes[3].plot(tc, compare["p_max"] / 1e6, color="tab:red", **dashed)
         modes = [
             Line2D([], [], color="0.3", label="solid: thin-layer model (FMU default)"),
-            Line2D([], [], color="0.3", label="dashed: closed form continued (closed_form_only)", **dashed),
+            Line2D([], [], color="0.3", label="dashed: closed form continued", **dashed),
         ]
         modes.append(
-            Patch(color="tab:purple", alpha=0.18, lw=0, label="unloading (K F below its largest value so far)")
+            Patch(color="tab:purple", alpha=0.18, lw=0, label="shaded: unloading (K F below its maximum so far)")
         )
         fig.legend(handles=modes, loc="lower center", ncol=3, fontsize=8, frameon=False)
         k = len(cols["time"])  # a refused step may have cut the default run short
@@ -127,7 +127,7 @@ def plot_simulation(
         axes[4].legend(loc="upper left", fontsize=8, ncol=3)
         spans = invalid_spans(cols["time"], ~np.asarray(cols["unloading"], dtype=bool))
         shade, note = "tab:purple", "shaded: unloading (K F below its largest value so far)"
-    axes[1].legend(loc="lower right", fontsize=8)
+    axes[1].legend(loc="best", fontsize=8, ncol=2)  # where it covers the least of the curves
     for ax in axes:
         ax.grid(alpha=0.3)
         for lo, hi in spans:
