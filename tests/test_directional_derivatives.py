@@ -156,3 +156,82 @@ def test_declared_capability_and_dependencies(fmus):
     for name in FORCE_OUTPUTS[:-1]:
         assert deps[name] == ["F"], (name, deps[name])
     assert deps["theta"] == []
+
+
+APPROACH_OUTPUTS = ("F", "a", "b", "p_max", "contact_area", "stiffness", "strain", "theta")
+#: approach histories (delta0, h), the approach applied at the query, and what answers there
+APPROACH_CASES = {
+    "loading": ([(1.0e-3, 100.0)], 1.2e-3, False),
+    "unloading, first drop": ([(1.5e-3, 1000.0)], 1.0e-3, True),
+    "unloading, after a step": ([(1.5e-3, 1000.0), (1.0e-3, 60.0)], 1.05e-3, True),
+    "reloading after an episode": ([(1.5e-3, 1000.0), (1.0e-3, 60.0)], 1.8e-3, False),
+    "knee geometry, unloading": ([(2.0e-3, 500.0), (1.4e-3, 30.0)], 1.3e-3, True),
+}
+
+
+def approach_instance(fmus, params, history) -> FmuInstance:
+    inst = FmuInstance(str(fmus["approach_native"]), logging_on=False)
+    inst.initialize(params)
+    t = 0.0
+    for d0, h in history:
+        inst.slave.setReal([inst.vr["delta0"]], [d0])
+        inst.do_step(t, h)
+        t += h
+    return inst
+
+
+@pytest.mark.parametrize("case", list(APPROACH_CASES))
+def test_approach_fmu_derivatives_match_central_differences(fmus, case):
+    """dF/d delta0 is also the stiffness output: the tangent an implicit master needs."""
+    history, d0, unloading = APPROACH_CASES[case]
+    params = {"body1.R2": 0.06, "body2.R2": -0.3} if "knee" in case else {}
+    inst = approach_instance(fmus, params, history)
+    try:
+        inst.slave.setReal([inst.vr["delta0"]], [d0])
+        assert inst.get("unloading") == unloading
+        got = directional(inst, APPROACH_OUTPUTS, "delta0")
+        fd = central_difference(inst, APPROACH_OUTPUTS, "delta0", 1e-6 * d0)
+        stiffness = inst.get("stiffness")
+    finally:
+        inst.free()
+    rtol = 1e-8 if not unloading else 1e-6
+    for name in APPROACH_OUTPUTS[:-1]:
+        if name == "stiffness" and unloading:  # constant on the active set: d/d delta0 = 0
+            assert got[name] == 0.0 and abs(fd[name]) <= 1e-6 * stiffness / d0, (got[name], fd[name])
+            continue
+        assert got[name] > 0.0, (name, got[name])
+        assert_allclose(got[name], fd[name], rtol=rtol, err_msg=f"{case}: d{name}/d delta0 against central differences")
+    assert got["F"] == stiffness
+    assert got["theta"] == 0.0
+
+
+def test_approach_fmu_closed_form_derivatives_are_the_formulas(fmus):
+    """Y = C (delta0/c)^3, F = Y - chi int F: dF/d delta0 = 3 Y / delta0; a = sqrt(delta0/c):
+    da/d delta0 = a / (2 delta0); p0 = p0_coef (delta0/c)^2: dp_max/d delta0 = 2 p0 / delta0."""
+    k = constants()
+    inst = approach_instance(fmus, {}, [(1.0e-3, 300.0)])
+    try:
+        d0 = 1.1e-3
+        inst.slave.setReal([inst.vr["delta0"]], [d0])
+        got = directional(inst, ("F", "a", "p_max", "stiffness"), "delta0")
+    finally:
+        inst.free()
+    Y = k["C"] * (d0 / k["delta_coef"]) ** 3
+    a = math.sqrt(d0 / k["delta_coef"])
+    expected = {
+        "F": 3.0 * Y / d0,
+        "a": a / (2.0 * d0),
+        "p_max": 2.0 * k["p0_coef"] * (d0 / k["delta_coef"]) ** 2 / d0,
+        "stiffness": 6.0 * Y / d0**2,
+    }
+    for name, value in expected.items():
+        assert_allclose(got[name], value, rtol=1e-12, err_msg=f"d{name}/d delta0 against the closed form")
+
+
+def test_approach_fmu_declares_directional_derivatives(fmus):
+    md = read_model_description(str(fmus["approach_native"]))
+    assert md.coSimulation.providesDirectionalDerivative
+    deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
+    for name in APPROACH_OUTPUTS[:-1]:
+        assert deps[name] == ["delta0"], (name, deps[name])
+    assert deps["theta"] == []

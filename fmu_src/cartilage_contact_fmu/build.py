@@ -130,7 +130,8 @@ def build_all(outdir: str | Path) -> dict[str, Path]:
     dict[str, Path]
         Kind -> FMU path; ``{"python": .../CartilageContact.fmu,
         "native": .../CartilageContactNative.fmu,
-        "approach_python": .../CartilageContactApproach.fmu}``.
+        "approach_python": .../CartilageContactApproach.fmu,
+        "approach_native": .../CartilageContactApproachNative.fmu}``.
     """
     from .native_build import build_native_fmu  # noqa: PLC0415 - keeps this module free of the C toolchain
 
@@ -138,4 +139,5 @@ def build_all(outdir: str | Path) -> dict[str, Path]:
         "python": build_python_fmu(outdir),
         "native": build_native_fmu(outdir),
         "approach_python": build_python_fmu(outdir, APPROACH),
+        "approach_native": build_native_fmu(outdir, APPROACH),
     }

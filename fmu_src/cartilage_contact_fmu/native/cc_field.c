@@ -73,6 +73,8 @@ void cc_field_problem(const cc_field *f, int rc, char *buf, size_t size) {
         snprintf(buf, size, "history field: active set not converged in %d iterations (F = %s N)", f->fail_limit, r);
     else if (rc == CC_FIELD_SINGULAR)
         snprintf(buf, size, "history field: singular tridiagonal system (F = %s N)", r);
+    else if (rc == CC_FIELD_NO_GRID)
+        snprintf(buf, size, "history field: no grid yet (displacement control starts from a loaded field)");
     else
         snprintf(buf, size, "history field: the grid spacing leaves the floating-point range (F = %s N)", r);
 }
@@ -208,9 +210,12 @@ static void fingerprint(const unsigned char *S, int n, unsigned long long *h1, u
     *h2 = b;
 }
 
-/* HistoryField._lcp: P (out), *delta0; returns CC_FIELD_OK or an error */
+/* HistoryField._lcp: P (out), *delta0; returns CC_FIELD_OK or an error.  Load control (given = 0:
+ * F given, delta0 the extra unknown) or displacement control (given = 1: delta0 = delta0_given,
+ * F unused, no contact an answer); *s1_out = sum omega W0 of the final system. */
 static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double dr, const double *I,
-               const double *P_old, double *P, double *delta0_out, int *iterations) {
+               const double *P_old, double *P, double *delta0_out, int *iterations, int given, double delta0_given,
+               double *s1_out) {
     const int n = f->n;
     const double m = c->m, chi = c->chi;
     const double kappa = field_kappa(c);
@@ -229,8 +234,8 @@ static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double d
         S[j] = P_old[j] > 0.0;
         any |= S[j];
     }
-    if (!any) { /* no contact to start from: the elastic closed-form zone, eq. 2.7Phb */
-        const double r2 = cbrt(F / c->C);
+    if (!any) { /* no contact to start from: the elastic closed-form zone, eqs. 2.7Phb, 2.3Ph */
+        const double r2 = given ? delta0_given / c->delta_coef : cbrt(F / c->C);
         for (j = 0; j < n; j++) S[j] = dr * dr * j2(j) < r2;
         S[0] = 1;
     }
@@ -251,8 +256,12 @@ static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double d
         rc = gtsv2(n, f->dl, f->d, f->du, f->b0, f->b1);
         if (rc) return CC_FIELD_SINGULAR;
         for (j = 0; j < n; j++) s1 += omega(j) * f->b0[j];
-        for (j = 0; j < n; j++) s2 += omega(j) * f->b1[j];
-        delta0 = (target + s2) / s1;
+        if (given) {
+            delta0 = delta0_given;
+        } else {
+            for (j = 0; j < n; j++) s2 += omega(j) * f->b1[j];
+            delta0 = (target + s2) / s1;
+        }
         umax = 1e-300;
         lscale = 1e-300;
         for (j = 0; j < n; j++) {
@@ -276,6 +285,7 @@ static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double d
             for (j = 0; j < n; j++) P[j] = m * (u[j] > 0.0 ? u[j] : 0.0);
             *delta0_out = delta0;
             *iterations = it;
+            *s1_out = s1;
             return CC_FIELD_OK;
         }
         {
@@ -297,7 +307,7 @@ static int lcp(cc_field *f, const cc_constants *c, double F, double dt, double d
         }
         any = 0;
         for (j = 0; j < n; j++) any |= S[j];
-        if (!any) memset(S, 1, (size_t)n);
+        if (!any && !given) memset(S, 1, (size_t)n); /* in displacement control no contact is an answer */
     }
     *iterations = limit;
     return CC_FIELD_NOT_CONVERGED;
@@ -328,7 +338,8 @@ int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, doub
             f->fail_code = CC_FIELD_OVERFLOW;
             return CC_FIELD_OVERFLOW;
         }
-        rc = lcp(f, c, F, dt, dr, I, P_old, P, delta0, &its);
+        double s1;
+        rc = lcp(f, c, F, dt, dr, I, P_old, P, delta0, &its, 0, 0.0, &s1);
         if (rc) {
             f->fail_load = F;
             f->fail_limit = its;
@@ -348,10 +359,53 @@ int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, doub
     }
 }
 
+int cc_field_solve_approach(cc_field *f, const cc_constants *c, double delta0, double dt, double *dr_io, double *I,
+                            double *P_old, double *P, double *F, double *stiffness) {
+    const int n = f->n;
+    double dr = *dr_io, d0, s1 = 0.0;
+    int its = 0, rc, j, last;
+    if (dr == 0.0) {
+        f->fail_load = 0.0;
+        f->fail_limit = 0;
+        f->fail_code = CC_FIELD_NO_GRID;
+        return CC_FIELD_NO_GRID;
+    }
+    for (;;) {
+        if (!(dr > 0.0 && dr <= 1e300)) {
+            f->fail_load = 0.0;
+            f->fail_limit = 0;
+            f->fail_code = CC_FIELD_OVERFLOW;
+            return CC_FIELD_OVERFLOW;
+        }
+        rc = lcp(f, c, 0.0, dt, dr, I, P_old, P, &d0, &its, 1, delta0, &s1);
+        if (rc) {
+            f->fail_load = 0.0;
+            f->fail_limit = its;
+            f->fail_code = rc;
+            return rc;
+        }
+        last = -1;
+        for (j = n - 1; j >= 0 && last < 0; j--)
+            if (P[j] > 0.0) last = j;
+        if (last < n - CC_FIELD_COARSEN_MARGIN) {
+            const double area = 2.0 * M_PI * c->s * dr * dr;
+            double sum = 0.0;
+            for (j = 0; j < n; j++) sum += omega(j) * P[j];
+            *F = area * sum;
+            *stiffness = last >= 0 ? area * c->m * s1 : 0.0;
+            *dr_io = dr;
+            return CC_FIELD_OK;
+        }
+        coarsen(I, n);
+        coarsen(P_old, n);
+        dr = 2.0 * dr;
+    }
+}
+
 /* HistoryField.loading: K P = p0_coef (a^2 - r^2)_+^2 at the nodes for K F >= 0 while the zone is at
  * its largest extent (eqs. 8.12, 3.11, 2.7Phb), the grid laid (*dr == 0) or coarsened (I, P in
  * place) as cc_field_solve does; KP receives K P. */
-static void loading_KP(const cc_field *f, const cc_constants *c, double *dr_io, double *I, double *P, double KF,
+void cc_field_loading_KP(const cc_field *f, const cc_constants *c, double *dr_io, double *I, double *P, double KF,
                        double *KP) {
     const int n = f->n;
     double dr = *dr_io, a;
@@ -376,7 +430,7 @@ static void loading_KP(const cc_field *f, const cc_constants *c, double *dr_io, 
 }
 
 /* P = max(K P - chi I, 0) */
-static void loading_P(int n, double chi, const double *KP, const double *I, double *P) {
+void cc_field_loading_P(int n, double chi, const double *KP, const double *I, double *P) {
     int j;
     for (j = 0; j < n; j++) {
         const double v = KP[j] - chi * I[j];
@@ -425,7 +479,7 @@ static double ring_end(const double *P, int k, int inward, int length) {
 }
 
 /* _peak: the largest nodal pressure, refined by the vertex of the parabola through its neighbours */
-static double peak(const double *P, int n) {
+double cc_field_peak(const double *P, int n) {
     int j = 0, i;
     double f0, f1, f2, den;
     for (i = 1; i < n; i++)
@@ -470,7 +524,7 @@ void cc_field_geometry(const cc_field *f, const cc_constants *c, double dr, cons
     out->a = a;
     out->b = c->s * a;
     out->contact_area = M_PI * c->s * m2;
-    out->p_max = peak(P, n);
+    out->p_max = cc_field_peak(P, n);
 }
 
 /* ------------------------------------------------------------------------ */
@@ -526,9 +580,9 @@ int cc_contact_outputs(cc_field *f, const cc_constants *c, const cc_history *his
         double d = fs->dr;
         memcpy(Ic, I, (size_t)n * sizeof(double));
         memcpy(Pc, P, (size_t)n * sizeof(double));
-        loading_KP(f, c, &d, Ic, Pc, out->KF, KP);
-        loading_P(n, c->chi, KP, Ic, Pc);
-        out->p_max = peak(Pc, n);
+        cc_field_loading_KP(f, c, &d, Ic, Pc, out->KF, KP);
+        cc_field_loading_P(n, c->chi, KP, Ic, Pc);
+        out->p_max = cc_field_peak(Pc, n);
         return CC_FIELD_OK;
     }
     rc = field_now(f, c, fs, I, P, load, &dr, &Is, &Ps, &delta0);
@@ -570,17 +624,17 @@ int cc_field_advance_loading(cc_field *f, const cc_constants *c, const cc_field_
     int n_sub, k, j;
     memcpy(I, f->I, (size_t)n * sizeof(double));
     memcpy(P, f->P, (size_t)n * sizeof(double));
-    loading_KP(f, c, &dr, I, P, KF, KP);
-    loading_P(n, chi, KP, I, P);
+    cc_field_loading_KP(f, c, &dr, I, P, KF, KP);
+    cc_field_loading_P(n, chi, KP, I, P);
     n_sub = cc_field_substeps(chi, h);
     dt = h / n_sub;
     for (k = 1; k <= n_sub; k++) {
         const double tau = k == n_sub ? h : k * dt;
         const double F_k = F0 + dFdt * tau;
         KF = (F_k > 0.0 ? F_k : 0.0) + chi * (F_int + positive_integral(F0, dFdt, tau));
-        loading_KP(f, c, &dr, I, P, KF, KP);
+        cc_field_loading_KP(f, c, &dr, I, P, KF, KP);
         for (j = 0; j < n; j++) I[j] = (I[j] + (0.5 * dt) * (P[j] + KP[j])) / (1.0 + 0.5 * chi * dt);
-        loading_P(n, chi, KP, I, P);
+        cc_field_loading_P(n, chi, KP, I, P);
     }
     a2 = KF > 0.0 ? cbrt(KF) / cbrt(c->C) : 0.0;
     fs_next->nodes = fs->nodes;
@@ -687,7 +741,7 @@ int cc_contact_output_derivatives(cc_field *f, const cc_constants *c, const cc_h
     if (!o0.unloading) { /* K F at its largest value: p_max = max(K P - chi I), advanced by tau0 */
         rc = cc_field_advance_loading(f, c, fs, hist->F_int, F, dFdt, tau0, &fs1);
         if (rc) return rc;
-        dout->p_max = (peak(f->P_next, f->n) - o0.p_max) / tau0;
+        dout->p_max = (cc_field_peak(f->P_next, f->n) - o0.p_max) / tau0;
         return CC_FIELD_OK;
     }
     rc = field_now(f, c, fs, f->I, f->P, F, &dr0, &I0, &P0, &delta0); /* the cached solution of o0 */
@@ -809,8 +863,8 @@ int cc_contact_load_derivatives(cc_field *f, const cc_constants *c, const cc_his
         double d = fs->dr, a2;
         memcpy(Ic, f->I, (size_t)n * sizeof(double));
         memcpy(Pc, f->P, (size_t)n * sizeof(double));
-        loading_KP(f, c, &d, Ic, Pc, o.KF, KP);
-        loading_P(n, c->chi, KP, Ic, Pc);
+        cc_field_loading_KP(f, c, &d, Ic, Pc, o.KF, KP);
+        cc_field_loading_P(n, c->chi, KP, Ic, Pc);
         a2 = cbrt(o.KF) / cbrt(c->C);
         for (j = 0; j < n; j++) {
             const double gap = a2 - d * d * j2(j);
@@ -824,10 +878,10 @@ int cc_contact_load_derivatives(cc_field *f, const cc_constants *c, const cc_his
                 return CC_FIELD_OK;
             }
             along(n, Pc, dKP, x, scratch);
-            p1 = peak(scratch, n);
+            p1 = cc_field_peak(scratch, n);
             along(n, Pc, dKP, 2.0 * x, scratch);
-            p2 = peak(scratch, n);
-            dout->p_max = (4.0 * p1 - 3.0 * peak(Pc, n) - p2) / (2.0 * x);
+            p2 = cc_field_peak(scratch, n);
+            dout->p_max = (4.0 * p1 - 3.0 * cc_field_peak(Pc, n) - p2) / (2.0 * x);
         }
         return CC_FIELD_OK;
     }

@@ -41,7 +41,7 @@
 #define CC_FIELD_MAX_SUBSTEPS 5000
 
 /* Field solver outcomes */
-enum { CC_FIELD_OK = 0, CC_FIELD_NOT_CONVERGED = 1, CC_FIELD_SINGULAR = 2, CC_FIELD_OVERFLOW = 3 };
+enum { CC_FIELD_OK = 0, CC_FIELD_NOT_CONVERGED = 1, CC_FIELD_SINGULAR = 2, CC_FIELD_OVERFLOW = 3, CC_FIELD_NO_GRID = 4 };
 
 /* Scalars of the contact state beyond the closed form (ContactState of contact_history.py);
  * the arrays I[nodes], P[nodes] are in cc_field.  Part of the FMU state. */
@@ -62,6 +62,7 @@ typedef struct {
     /* the field with a load applied now (elastic response, I fixed): ContactHistory._field_now */
     int app_ok;
     double app_load, app_dr, app_delta0;
+    double app_F, app_stiffness; /* displacement control: app_load is the approach, these its load and dF/d delta0 */
     double *I_app, *P_app;
     /* solver work */
     double *P_old, *P_new, *base, *u, *d, *du, *dl, *b0, *b1;
@@ -93,6 +94,25 @@ void cc_field_empty(cc_field *f, cc_field_state *fs, int nodes);
  * *dr doubled) as needed.  P receives the pressure, *delta0 the approach.  Returns CC_FIELD_*. */
 int cc_field_solve(cc_field *f, const cc_constants *c, double F, double dt, double *dr, double *I, double *P_old,
                    double *P, double *delta0);
+
+/* HistoryField.solve_approach: as cc_field_solve in displacement control, the approach delta0 > 0
+ * given at the end of the sub-step, the grid laid (else CC_FIELD_NO_GRID): P receives the pressure,
+ * *F = 2 pi s dr^2 sum omega P the load, *stiffness = 2 pi s m dr^2 sum omega W0 its derivative with
+ * respect to delta0 (contact set and history fixed; 0 without contact).  Returns CC_FIELD_*. */
+int cc_field_solve_approach(cc_field *f, const cc_constants *c, double delta0, double dt, double *dr_io, double *I,
+                            double *P_old, double *P, double *F, double *stiffness);
+
+/* HistoryField.loading: K P = p0_coef (a^2 - r^2)_+^2 at the nodes for K F = KF (a^6 = K F / C), the
+ * grid laid (*dr == 0) or coarsened (I, P in place) as needed; KP receives K P (0 for KF <= 0). */
+void cc_field_loading_KP(const cc_field *f, const cc_constants *c, double *dr_io, double *I, double *P, double KF,
+                         double *KP);
+
+/* P = max(K P - chi I, 0) at the n nodes. */
+void cc_field_loading_P(int n, double chi, const double *KP, const double *I, double *P);
+
+/* peak_pressure: the largest nodal pressure, refined by the vertex of the parabola through its
+ * neighbours. */
+double cc_field_peak(const double *P, int n);
 
 /* HistoryField.geometry: delta0, a, b, contact_area, p_max of a solved field (into out). */
 void cc_field_geometry(const cc_field *f, const cc_constants *c, double dr, const double *P, double delta0,
