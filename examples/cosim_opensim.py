@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -225,9 +226,9 @@ class ApproachFMU:
         )
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0, stopTime=stop)
-        self.fmu.enterInitializationMode()
         for name, value in load_parameters(preset).params.to_fmi().items():
             self.fmu.setReal([self.vr[name]], [float(value)])
+        self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         self._real = [self.vr[n] for n in self.OUTPUTS]
         self._flags = [self.vr[n] for n in self.FLAGS]
@@ -245,6 +246,7 @@ class ApproachFMU:
     def close(self) -> None:
         self.fmu.terminate()
         self.fmu.freeInstance()
+        shutil.rmtree(self._dir, ignore_errors=True)
 
 
 @dataclass
