@@ -173,8 +173,14 @@ class FmuInstance:
     def do_step(self, t: float, h: float) -> None:
         self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
-    def messages_with(self, status: int) -> list[str]:
-        return [m.message for m in self.messages if m.status == status]
+    def messages_with(self, status: int, plausibility: bool = False) -> list[str]:
+        """Messages logged with ``status``; the plausibility warnings (README, "Plausibility")
+        only with ``plausibility=True`` (they are tested on their own)."""
+        return [
+            m.message
+            for m in self.messages
+            if m.status == status and plausibility == m.message.startswith("plausibility")
+        ]
 
     def recover(self, saved_state, kind: str) -> None:
         """Carry on after a refused call: a kind with an FMI error state rolls

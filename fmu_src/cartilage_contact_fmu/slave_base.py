@@ -31,6 +31,11 @@ Behaviour common to both (the README's "FMU semantics")
 * ``closed_form_only = true``: the first step whose input puts the zone inside
   its largest extent turns ``valid`` false with one warning; with
   ``stop_when_invalid = true`` that step is refused instead.
+* Plausibility (README, "Plausibility"): parameters outside the physiological
+  ranges are warned about at ``fmi2ExitInitializationMode``; a step after which
+  the nominal strain ``delta0/(h1 + h2)`` or the contact zone against the radii
+  leaves the model's assumptions logs one warning per quantity and run (the
+  output ``strain`` lets a master watch the first).
 * pythonfmu forwards log messages only when logging is on.
 
 The FMU state (``fmi2GetFMUstate`` / serialization, JSON tagged with
@@ -48,7 +53,13 @@ from typing import Any, NoReturn
 import numpy as np
 from cartilage_contact import ContactParameters
 from cartilage_contact.history_field import FieldError, FieldState
-from cartilage_contact.plausibility import nominal_strain
+from cartilage_contact.plausibility import (
+    PARABOLOID_LIMIT,
+    SMALL_STRAIN_LIMIT,
+    check_contact_size,
+    check_parameters,
+    nominal_strain,
+)
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
@@ -93,6 +104,8 @@ class ContactSlave(Fmi2Slave):
         self._out = None
         self._input_warned = False
         self._invalid_warned = False
+        self._plausibility_warned: set[str] = set()
+        self._a_limit = math.inf
         for index, v in enumerate(interface.variables):
             var = self._make_variable(v)
             self.register_variable(var, nested=False)
@@ -298,6 +311,46 @@ class ContactSlave(Fmi2Slave):
         self._history = history
         self._provisional = None
         self._out = None
+        self._plausibility_warned = set()
+        params = self._contact_parameters()
+        for finding in check_parameters(params):
+            self.log(f"plausibility: {finding.message()}", Fmi2Status.warning)
+        # the zone's semi-axis a beyond which check_contact_size has a finding (b = s a): its
+        # findings for a = 1 m with a vanishing limit are the semi-axis x curvature products per metre
+        per_metre = check_contact_size(params, 1.0, history.const.s, history.const.theta, limit=1e-300)
+        largest = max((f.value for f in per_metre), default=0.0)
+        self._a_limit = PARABOLOID_LIMIT / largest if largest > 0.0 else math.inf
+
+    def _contact_parameters(self) -> ContactParameters:
+        return ContactParameters.from_fmi({name: self._par[name] for name in self._real_parameters})
+
+    def _check_plausibility(self, time: float) -> None:
+        """One warning per quantity and run when the outputs leave the model's assumptions
+        (cheap: two comparisons a step; the contact-size message is built once, past the
+        semi-axis found at initialization).
+        Outputs that cannot be evaluated are left to the getters to report."""
+        try:
+            out = self._outputs()
+        except (ValueError, FieldError):
+            return
+        total = self._par["body1.h"] + self._par["body2.h"]
+        strain = nominal_strain(out.delta0, total)
+        if strain > SMALL_STRAIN_LIMIT and "strain" not in self._plausibility_warned:
+            self._plausibility_warned.add("strain")
+            self.log(
+                f"plausibility at t = {time!r} s: strain delta0/(h1 + h2) = {strain:.4g} exceeds "
+                f"{SMALL_STRAIN_LIMIT:g} (delta0 = {out.delta0!r} m); the linear thin-layer model assumes small "
+                "strains (warned once per run)",
+                Fmi2Status.warning,
+            )
+        if out.a > self._a_limit and "size" not in self._plausibility_warned:
+            findings = check_contact_size(self._contact_parameters(), out.a, out.b, self._constant("theta"))
+            if findings:
+                self._plausibility_warned.add("size")
+                self.log(
+                    f"plausibility at t = {time!r} s: {findings[0].message()} (warned once per run)",
+                    Fmi2Status.warning,
+                )
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         history = self._history
@@ -344,6 +397,7 @@ class ContactSlave(Fmi2Slave):
             self.log(f"{detail}; valid = false from now on", Fmi2Status.warning)
         self._x_held = x
         self._out = None
+        self._check_plausibility(current_time + step_size)
         return True
 
     # -------------------------------------------------------------- FMU state
