@@ -8,12 +8,13 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
-from fmu_reference import PARAMETER_SETS, approach_reference, parameters_from_md
+from fmu_reference import PARAMETER_SETS, approach_reference, constants, parameters_from_md
 from fmu_runner import unpacked
 from numpy.testing import assert_allclose
 
@@ -210,3 +211,54 @@ def test_serialized_state_continues_the_run(approach_fmu):
     finally:
         a.free()
         b.free()
+
+
+def _native_run(path, parameters, input_name, output_name, times, values, rates):
+    """Run a native FMU with input derivatives: at each t_n set the input and its rate, read the
+    output, step to t_{n+1}.  Returns the outputs at the samples and the stiffness (approach)."""
+    md, folder = unpacked(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    slave.setupExperiment(startTime=float(times[0]))
+    slave.enterInitializationMode()
+    for name, value in parameters.items():
+        slave.setReal([vr[name]], [float(value)])
+    slave.exitInitializationMode()
+    out, stiff = [], []
+    try:
+        for n in range(len(times)):
+            slave.setReal([vr[input_name]], [float(values[n])])
+            slave.setRealInputDerivatives([vr[input_name]], [1], [float(rates[n])])
+            out.append(slave.getReal([vr[output_name]])[0])
+            if "stiffness" in vr:
+                stiff.append(slave.getReal([vr["stiffness"]])[0])
+            if n + 1 < len(times):
+                slave.doStep(float(times[n]), float(times[n + 1] - times[n]))
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+    return out, stiff
+
+
+def test_round_trip_force_fmu_to_approach_fmu_with_input_derivatives(fmus):
+    """The load FMU's delta0(t) for a monotone F(t) (linear between samples, input
+    derivatives), fed to the approach FMU with input derivatives (delta0 linear between the
+    samples), returns F within the interpolation bound: at the samples the interpolated
+    approach is exact, so the load's error is the memory term of eq. (8.7) alone,
+    ``(1 - exp(-chi t)) max(stiffness) h^2 max|delta0''| / 8``."""
+    md = read_model_description(str(fmus["native"]))
+    chi = constants(parameters_from_md(md, FAST))["chi"]
+    h = 0.05
+    t = np.arange(0.0, 6.0 + h / 2, h)
+    F = 200.0 + 800.0 * (1.0 - np.exp(-t / 1.5))
+    dF = np.append(np.diff(F) / h, 0.0)
+    d, _ = _native_run(fmus["native"], FAST, "F", "delta0", t, F, dF)
+    d = np.asarray(d)
+    dd = np.append(np.diff(d) / h, 0.0)
+    back, stiff = _native_run(fmus["approach_native"], FAST, "delta0", "F", t, d, dd)
+    d2 = np.abs(np.diff(d, 2)) / h**2
+    bound = -np.expm1(-chi * t) * max(stiff) * h**2 / 8.0 * (1.5 * d2.max()) + 1e-12 * F
+    ratio = np.abs(np.asarray(back) - F) / bound
+    assert ratio.max() <= 1.0, ratio.max()
+    assert ratio.max() > 0.05, ratio.max()  # the bound is not vacuous
