@@ -35,14 +35,25 @@ t_*(x1, x2)          ``t_star``                    time the contour reaches a po
 theta                ``theta``                     angle x1 -> a axis [rad]
 int_0^t P dtau       ``I``                         history of a point, unloading [Pa s]
 r (elliptic radius)  ``r = j dr``                  x1 = r cos phi, x2 = s r sin phi [m]
+C (delta_0/c)^3      ``Y`` (``KF_from_approach``)  K F as a function of the approach [N]
+c (eq. (2.3Ph))      ``delta_coef``                delta0 = c a^2 [1/m]
+dF/d delta_0         ``stiffness``                 tangent of the approach-driven law [N/m]
 ===================  ===========================  ==========================================
 
 Unloading (the contact zone shrinking): ``history_field`` (the thin-layer
 model reduced to the elliptic radius) and ``contact_history``
 (:class:`ContactHistory`, the closed form while the zone grows, the history
 field once it has shrunk: what the FMUs do).
+
+Displacement control (the approach ``delta0(t)`` given, the load an output:
+forward dynamics): ``approach_law`` (:class:`ApproachLaw`, the closed form
+inverted, ``K F = C (delta0/c)^3``) and ``approach_history``
+(:class:`ApproachHistory`, with the history field in displacement control:
+what the approach FMUs do).
 """
 
+from .approach_history import ApproachHistory, ApproachHistoryState
+from .approach_law import ApproachLaw, ApproachOutputs, ApproachState
 from .closed_form import ClosedFormState, contact_state, operator_K, p0_from_KF, semi_axis_a
 from .contact_history import ContactHistory, ContactState
 from .history_field import FieldError, HistoryField
@@ -62,6 +73,11 @@ from .parameters import (
 from .pressure_field import PressureField, held_load, ramp_hold_load, ramp_load, step_load
 
 __all__ = [
+    "ApproachHistory",
+    "ApproachHistoryState",
+    "ApproachLaw",
+    "ApproachOutputs",
+    "ApproachState",
     "ClosedFormState",
     "ContactHistory",
     "ContactOutputs",
