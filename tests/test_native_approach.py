@@ -7,6 +7,9 @@ unloading to 1e-9, FMU state, bad input."""
 from __future__ import annotations
 
 import math
+import shutil
+import subprocess
+import zipfile
 
 import numpy as np
 import pytest
@@ -330,3 +333,137 @@ def test_no_contact_and_the_closed_form_continued_flagged(native):
         assert any("stop_when_invalid = true: step refused" in m for m in fmu.inst.messages_with(ERROR))
     finally:
         fmu.free()
+
+
+SANITIZER_DRIVER = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+#include "cc_interface.h"
+static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...) {
+    (void)e; (void)n; (void)s; (void)c; (void)m;
+}
+static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+static const fmi2ValueReference vrd = CC_VR_DELTA0;
+static const fmi2ValueReference out[] = {CC_VR_F, CC_VR_A, CC_VR_B, CC_VR_P_MAX, CC_VR_CONTACT_AREA, CC_VR_STIFFNESS};
+/* an approach history through loading, unloading (held and ramped), separation and extreme
+   values with N = 32 nodes; after every step: outputs, output and directional derivatives, a state
+   saved, serialized, restored; print the worst status and whether every value read was finite */
+static void run(fmi2Boolean cfo) {
+    fmi2Component c = fmi2Instantiate("s", fmi2CoSimulation, CC_GUID, "", &cb, fmi2False, fmi2False);
+    const fmi2ValueReference vr_nodes = CC_VR_HISTORY_NODES, vr_cfo = CC_VR_CLOSED_FORM_ONLY;
+    const fmi2Integer nodes = 32, one[6] = {1, 1, 1, 1, 1, 1};
+    const double d[] = {1e-3, 2e-3, 1.2e-3, 1.2e-3, 0.0, -1e-3, 2.5e-3, 1e-300, 1e2, 1.5e-3};
+    const double r[] = {0.0, 0.0, -1e-6, 2e-6, 0.0, 1e-5, 0.0, 1e-9, -1e300, -3e-6};
+    const double h[] = {100.0, 30.0, 50.0, 1e3, 10.0, 200.0, 1e-3, 1e7, 1e10, 300.0};
+    const double seed = 1.0;
+    double t = 0.0, v[6];
+    int i, j, worst = 0, finite = 1;
+    fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    fmi2EnterInitializationMode(c);
+    fmi2SetInteger(c, &vr_nodes, 1, &nodes);
+    fmi2SetBoolean(c, &vr_cfo, 1, &cfo);
+    fmi2ExitInitializationMode(c);
+    for (i = 0; i < 10; i++) {
+        fmi2FMUstate s = NULL, s2 = NULL;
+        fmi2Byte *blob;
+        size_t size;
+        fmi2Status st;
+        fmi2SetReal(c, &vrd, 1, &d[i]);
+        if (r[i] != 0.0) fmi2SetRealInputDerivatives(c, &vrd, 1, one, &r[i]);
+        fmi2GetFMUstate(c, &s);
+        st = fmi2DoStep(c, t, h[i], fmi2True);
+        if (st > worst) worst = st;
+        if (st > fmi2Warning) fmi2SetFMUstate(c, s); else t += h[i];
+        if (fmi2GetReal(c, out, 6, v) <= fmi2Warning) for (j = 0; j < 6; j++) finite = finite && isfinite(v[j]);
+        if (fmi2GetRealOutputDerivatives(c, out, 6, one, v) <= fmi2Warning)
+            for (j = 0; j < 6; j++) finite = finite && isfinite(v[j]);
+        if (fmi2GetDirectionalDerivative(c, out, 6, &vrd, 1, &seed, v) <= fmi2Warning)
+            for (j = 0; j < 6; j++) finite = finite && isfinite(v[j]);
+        fmi2GetFMUstate(c, &s);
+        fmi2SerializedFMUstateSize(c, s, &size);
+        blob = malloc(size);
+        fmi2SerializeFMUstate(c, s, blob, size);
+        if (fmi2DeSerializeFMUstate(c, blob, size, &s2) > fmi2Warning || fmi2SetFMUstate(c, s2) > fmi2Warning)
+            worst = 4;
+        fmi2FreeFMUstate(c, &s);
+        fmi2FreeFMUstate(c, &s2);
+        free(blob);
+    }
+    printf("%d %d\n", worst, finite);
+    fmi2FreeInstance(c);
+}
+int main(void) {
+    run(fmi2False);
+    run(fmi2True);
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler cc")
+def test_runs_clean_under_address_and_undefined_behaviour_sanitizers(native, tmp_path):
+    from cartilage_contact_fmu.interface import APPROACH
+    from cartilage_contact_fmu.native_build import fmi_headers_dir, native_sources
+
+    with zipfile.ZipFile(native) as zf:
+        for name in zf.namelist():
+            if name.startswith("sources/"):
+                zf.extract(name, tmp_path)
+    src = tmp_path / "sources"
+    (tmp_path / "driver.c").write_text(SANITIZER_DRIVER)
+    exe = tmp_path / "driver"
+    command = ["cc", "-std=c99", "-g", "-O1", "-ffp-contract=off", "-fno-omit-frame-pointer"]
+    command += ["-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all"]
+    command += [f"-I{src}", f"-I{fmi_headers_dir()}", str(tmp_path / "driver.c")]
+    command += [*(str(src / name) for name in native_sources(APPROACH)), "-o", str(exe), "-lm"]
+    built = subprocess.run(command, capture_output=True, text=True)
+    if built.returncode != 0 and "sanitize" in built.stderr:
+        pytest.skip(f"the compiler has no sanitizer runtime: {built.stderr[:200]}")
+    assert built.returncode == 0, built.stderr
+    result = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and "runtime error" not in result.stderr, result.stderr
+    # the extrapolated approach 1e2 - 1e300 * 1e10 is refused (3); every value read is finite; every
+    # state serialized is accepted again (else 4)
+    assert result.stdout.split("\n")[:2] == ["3 1", "3 1"], result.stdout
+
+
+@pytest.mark.parametrize(
+    "history, d0, rate",
+    [
+        ([(1.0e-3, None, 500.0)], 1.0e-3, 2e-6),  # loading: the closed form
+        ([(1.0e-3, None, 500.0)], 1.0e-3, 0.0),  # held: relaxation alone
+        ([(1.5e-3, None, 1000.0), (1.0e-3, None, 60.0)], 1.0e-3, -1e-6),  # unloading: the history field
+    ],
+    ids=["loading", "held", "unloading"],
+)
+def test_output_derivatives_against_the_python_law(native, history, d0, rate):
+    """fmi2GetRealOutputDerivatives with ddelta0/dt set: against a forward difference of the Python
+    law's exact linear step (closed form), or of its field step (unloading: both differences of the
+    same discrete solution)."""
+    names = ("F", "a", "b", "p_max", "contact_area", "stiffness")
+    fmu = Approach(native)
+    try:
+        for d, _, h in history:
+            fmu.set(d)
+            fmu.step(h)
+        fmu.set(d0, rate)
+        got = dict(zip(names, fmu.slave.getRealOutputDerivatives([fmu.vr[n] for n in names], [1] * 6), strict=True))
+        unloading = fmu.outputs()["unloading"]
+    finally:
+        fmu.free()
+    law = ApproachHistory(ContactParameters().derived())
+    for d, _, h in history:
+        law.step(d, h)
+    before = law.outputs(d0)
+    eps = 1e-7 / max(law.const.chi, abs(rate) / d0)
+    law.step_linear(d0, rate, eps)
+    after = law.outputs(d0 + rate * eps)
+    if unloading:  # constant on the field's active set, jumps where a node leaves the zone
+        assert got["stiffness"] == 0.0
+        names = names[:-1]
+    for n in names:
+        want = (getattr(after, n) - getattr(before, n)) / eps
+        scale = max(abs(want), abs(getattr(before, n)) * law.const.chi)  # stiffness is constant while unloading
+        assert abs(got[n] - want) <= (1e-3 if unloading else 1e-6) * scale, (n, got[n], want)

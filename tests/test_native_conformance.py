@@ -91,29 +91,36 @@ def test_the_sequence_of_the_issue_never_gives_a_nan_load_or_contact_outputs(fmu
 
 LOADS = (0.0, -1.0, 1e-300, 5e-324, 1.0, 1000.0, 3e4, 1e150, 1e300, 1.7e308, -1e300)
 SLOPES = (0.0, 1.0, -1.0, 1e-300, -50.0, 1e10, -1e10, 1e300, -1e300, 1.7e308)
+APPROACHES = (0.0, -1e-3, 1e-300, 5e-324, 1e-4, 1e-3, 3e-3, 1e-2, 1.0, 1e100, 1e300, -1e300)
+APPROACH_RATES = (0.0, 1e-6, -1e-6, 1e-300, -1e-4, 1e3, -1e3, 1e300, -1e300, 1.7e308)
 STEPS = (1e-300, 1e-6, 0.5, 30.0, 1e4, 1e10, 1e300)
+#: FMU kind -> (input, its values, its rates)
+INPUTS = {"native": ("F", LOADS, SLOPES), "approach_native": ("delta0", APPROACHES, APPROACH_RATES)}
 
 
-def test_every_state_reached_by_random_calls_is_accepted_again(fmus):
-    """A seeded random master: loads, derivatives and step sizes from the edges of the
+@pytest.mark.parametrize("kind", list(INPUTS))
+def test_every_state_reached_by_random_calls_is_accepted_again(fmus, kind):
+    """A seeded random master: inputs, derivatives and step sizes from the edges of the
     floating-point range; after every call, refused or not, the FMU state is serialized and
     deserialized (it must be accepted), and outputs read with status OK are finite.  A refused
     call is rolled back to the last state (the FMI error state)."""
+    name, values, rates = INPUTS[kind]
     rng = np.random.default_rng(2026)
     accepted = refused = 0
     for sequence in range(40):
-        inst = FmuInstance(str(fmus["native"]), logging_on=False)
+        inst = FmuInstance(str(fmus[kind]), logging_on=False)
+        vr = [inst.vr[name]]
         try:
             inst.initialize({"history_nodes": 32, "closed_form_only": bool(sequence % 4 == 3)})
             t = 0.0
             for _ in range(12):
                 saved = inst.slave.getFMUstate()
-                kind = rng.integers(3)
+                call = rng.integers(3)
                 try:
-                    if kind == 0:
-                        inst.set_load(float(rng.choice(LOADS)) * float(rng.uniform(0.5, 1.5)))
-                    elif kind == 1:
-                        inst.slave.setRealInputDerivatives([inst.vr["F"]], [1], [float(rng.choice(SLOPES))])
+                    if call == 0:
+                        inst.slave.setReal(vr, [float(rng.choice(values)) * float(rng.uniform(0.5, 1.5))])
+                    elif call == 1:
+                        inst.slave.setRealInputDerivatives(vr, [1], [float(rng.choice(rates))])
                     else:
                         h = float(rng.choice(STEPS))
                         inst.do_step(t, h)
@@ -126,14 +133,14 @@ def test_every_state_reached_by_random_calls_is_accepted_again(fmus):
                 blob = _state_blob(inst)
                 restored = inst.slave.deSerializeFMUstate(blob)  # raises if refused
                 inst.slave.freeFMUstate(restored)
-                assert math.isfinite(inst.get("F"))
+                assert math.isfinite(inst.get(name))
                 if ok:
                     try:
-                        values = _reals(inst)
+                        reals = _reals(inst)
                     except FMICallException:  # outputs out of range: refused with an error, never NaN
                         ok = False
                     else:
-                        assert all(math.isfinite(v) for v in values), values
+                        assert all(math.isfinite(v) for v in reals), reals
                 if not ok:  # roll back to the state before the call
                     inst.slave.setFMUstate(saved)
                     t = inst.slave.getRealStatus(fmi2LastSuccessfulTime)

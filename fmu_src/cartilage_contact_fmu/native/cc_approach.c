@@ -504,7 +504,9 @@ int cc_slave_output_derivatives(cc_field *f, const cc_constants *c, const cc_mod
         dout->b = (o1.b - o0.b) / tau;
         dout->p_max = (o1.p_max - o0.p_max) / tau;
         dout->contact_area = (o1.contact_area - o0.contact_area) / tau;
-        dout->stiffness = (o1.stiffness - o0.stiffness) / tau;
+        /* the stiffness of the discrete obstacle problem is constant on its active set (it jumps
+         * where a node enters or leaves the zone): 0 while the field answers it */
+        dout->stiffness = o0.unloading ? 0.0 : (o1.stiffness - o0.stiffness) / tau;
         dout->delta0 = rate;
     }
     return 0;
