@@ -1,0 +1,1549 @@
+/*
+ * FMI 3.0 layer of the native CartilageContact FMUs: co-simulation and Model Exchange in one
+ * binary, for either model (CartilageContactNative: cc_force.c; CartilageContactApproachNative:
+ * cc_approach.c), compiled with the model's generated cc_interface.h and cc_me_interface.h.  The
+ * model is reached through cc_slave.h (co-simulation) and cc_me.h (Model Exchange) only; the law
+ * (cc_model.c, cc_field.c) is the FMI 2.0 FMUs'.
+ *
+ * Variables: the FMI 2.0 FMUs' (same names, value references, units, start values) as Float64,
+ * Boolean and Int32, and after them (cc_me_interface.h): J (Model Exchange state), der(F_int),
+ * der(J), time (the independent variable) and der(<input>), the input's time derivative.
+ *
+ * Co-simulation: fmi3DoStep(t, h) holds the input u on [t, t + h), or, with der(u) != 0, lets it
+ * vary linearly, u + der(u) (tau - t), integrated exactly; afterwards u is u + der(u) h (refused,
+ * state unchanged, when that is not finite).  der(u) is an ordinary input: it keeps its value
+ * until set (start 0: held inputs).  No event mode, no intermediate update, no early return.
+ * fmi3GetOutputDerivatives: first order.
+ *
+ * Model Exchange: states F_int and J (cc_me.h); the running maximum behind `unloading` and
+ * `valid` is updated at fmi3CompletedIntegratorStep and fmi3UpdateDiscreteStates; no event
+ * indicators, no time events.
+ *
+ * fmi3GetDirectionalDerivative / fmi3GetAdjointDerivative: the partial derivatives of the Float64
+ * outputs (and, in Model Exchange, of der(F_int), der(J)) with respect to the input (and the
+ * states F_int, J) at the current state.
+ *
+ * Argument and call-order checks as in the FMI 2.0 layer: every function checks the instance,
+ * the state machine, NULL arrays, value references and non-finite values; errors and warnings
+ * always reach the logger (debug logging only adds information messages) and name the offending
+ * value; an fmi3Error puts the instance in the error state, from which fmi3SetFMUState, fmi3Reset
+ * and fmi3FreeInstance recover.
+ *
+ * Headers fmi3Functions.h, fmi3FunctionTypes.h, fmi3PlatformTypes.h: the standard FMI 3.0
+ * headers, taken at build time from the installed fmpy package (fmpy/c-code).
+ */
+#include <float.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+
+#include "cc_me.h"
+#include "cc_me_interface.h"
+#include "cc_slave.h"
+
+/* ------------------------------------------------------------------------ */
+/* Instance data                                                              */
+/* ------------------------------------------------------------------------ */
+
+enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP = 1 << 2,  /* co-simulation: step mode */
+    ST_EVENT = 1 << 3, /* Model Exchange: event mode */
+    ST_CONT = 1 << 4,  /* Model Exchange: continuous-time mode */
+    ST_TERMINATED = 1 << 5,
+    ST_ERROR = 1 << 6
+};
+
+#define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
+#define ST_RUNNING (ST_STEP | ST_EVENT | ST_CONT)
+#define MASK_SET_INPUT (ST_INSTANTIATED | ST_INIT | ST_RUNNING)
+#define MASK_SET_PARAMETER (ST_INSTANTIATED | ST_INIT)
+#define MASK_GET (ST_INIT | ST_RUNNING | ST_TERMINATED | ST_ERROR)
+#define MASK_ME_GET (ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
+
+/* Everything an FMU state holds (with the field arrays I, P when ms.fs.nodes > 0). */
+typedef struct {
+    int machine;                 /* ST_* */
+    int me;                      /* 1: a Model Exchange instance, 0: co-simulation */
+    double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
+    cc_settings set;             /* closed_form_only, stop_when_invalid */
+    int history_nodes;
+    double start_time;
+    double time; /* co-simulation: the end of the last step; Model Exchange: fmi3SetTime's [s] */
+    int initialized;
+    cc_constants c;
+    cc_model_state ms; /* the input u, der(u) and the co-simulation history (cc_slave.h) */
+    cc_me_state mes;   /* the Model Exchange states (cc_me.h) */
+} cc3_data;
+
+typedef struct {
+    cc3_data d;
+    fmi3InstanceEnvironment env;
+    fmi3LogMessageCallback logger;
+    char *name;
+    int logging_on;
+    int out_fresh; /* cache of the outputs for the current input and states */
+    cc_values out;
+    int prov_fresh, prov_ok; /* provisional constants in initialization mode */
+    cc_constants prov;
+    char prov_msg[512];
+    void *field_block; /* the history field's arrays (co-simulation), NULL: none */
+    cc_field field;
+} cc3_instance;
+
+typedef struct {
+    cc3_data d;
+    double arrays[];
+} cc3_state;
+
+static size_t state_object_bytes(int nodes) {
+    return offsetof(cc3_state, arrays) + 2 * (size_t)nodes * sizeof(double);
+}
+
+/* Serialized FMU state, format version 1 of the FMI 3.0 FMUs (little-endian):
+ *   bytes  0..7   magic "CC3FORCE" (force model), "CC3APPRO" (approach model)
+ *          8..11  format version (1)
+ *         12..15  payload size (the bytes after this 24-byte header)
+ *         16..23  FNV-1a 64-bit checksum of the payload (two 32-bit words)
+ *   payload: sizeof(cc3_data) (32 bits), N = ms.fs.nodes (32 bits), the cc3_data bytes, I[N], P[N] */
+#if CC_APPROACH_MODEL
+static const char cc3_magic[8] = {'C', 'C', '3', 'A', 'P', 'P', 'R', 'O'};
+#else
+static const char cc3_magic[8] = {'C', 'C', '3', 'F', 'O', 'R', 'C', 'E'};
+#endif
+#define CC3_STATE_VERSION 1u
+#define CC3_STATE_HEADER 24u
+#define CC3_STATE_PREFIX 8u
+
+/* ------------------------------------------------------------------------ */
+/* Logging                                                                    */
+/* ------------------------------------------------------------------------ */
+
+static const char *category_of(fmi3Status status) {
+    switch (status) {
+    case fmi3Warning: return "logStatusWarning";
+    case fmi3Discard: return "logStatusDiscard";
+    case fmi3Error: return "logStatusError";
+    case fmi3Fatal: return "logStatusFatal";
+    default: return "logAll";
+    }
+}
+
+static void cc3_log(cc3_instance *inst, fmi3Status status, const char *fmt, ...) {
+    char msg[1400];
+    va_list ap;
+    if (!inst || !inst->logger) return;
+    if (status == fmi3OK && !inst->logging_on) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    inst->logger(inst->env, status, category_of(status), msg);
+}
+
+#define FAIL(inst, ...)                                                                                            \
+    do {                                                                                                           \
+        cc3_log((inst), fmi3Error, __VA_ARGS__);                                                                   \
+        (inst)->d.machine = ST_ERROR;                                                                              \
+        return fmi3Error;                                                                                          \
+    } while (0)
+
+static const char *state_name(int machine) {
+    switch (machine) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INIT: return "initialization mode";
+    case ST_STEP: return "step mode";
+    case ST_EVENT: return "event mode";
+    case ST_CONT: return "continuous-time mode";
+    case ST_TERMINATED: return "terminated";
+    case ST_ERROR: return "error";
+    default: return "unknown";
+    }
+}
+
+#define CHECK_STATE(inst, mask, fname)                                                                             \
+    do {                                                                                                           \
+        if (!(inst)) return fmi3Error;                                                                             \
+        if (!((inst)->d.machine & (mask)))                                                                         \
+            FAIL((inst), "%s: illegal call sequence: not allowed in the %s state", (fname),                        \
+                 state_name((inst)->d.machine));                                                                   \
+    } while (0)
+
+#define CHECK_ARRAY(inst, n, ptr, fname, what)                                                                     \
+    do {                                                                                                           \
+        if ((n) > 0 && (ptr) == NULL) FAIL((inst), "%s: argument %s is NULL", (fname), (what));                    \
+    } while (0)
+
+/* the interface type of the call: co-simulation or Model Exchange functions only */
+#define CHECK_TYPE(inst, want_me, fname)                                                                           \
+    do {                                                                                                           \
+        if ((inst)->d.me != (want_me))                                                                             \
+            FAIL((inst), "%s: a %s function, and this instance was instantiated for %s", (fname),                  \
+                 (want_me) ? "Model Exchange" : "co-simulation",                                                   \
+                 (inst)->d.me ? "Model Exchange" : "co-simulation");                                               \
+    } while (0)
+
+static void repr(double v, char *buf) { cc_repr_double(v, buf, 40); }
+
+void cc_warn(cc_report *r, const char *fmt, ...) {
+    va_list ap;
+    if (r->n_warnings >= CC_MAX_WARNINGS) return;
+    va_start(ap, fmt);
+    vsnprintf(r->warning[r->n_warnings++], sizeof r->warning[0], fmt, ap);
+    va_end(ap);
+}
+
+int cc_error(cc_report *r, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->error, sizeof r->error, fmt, ap);
+    va_end(ap);
+    return 1;
+}
+
+static fmi3Status log_warnings(cc3_instance *inst, const cc_report *r) {
+    int i;
+    for (i = 0; i < r->n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", r->warning[i]);
+    return r->n_warnings > 0 ? fmi3Warning : fmi3OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Helpers                                                                    */
+/* ------------------------------------------------------------------------ */
+
+/* The field arrays for n nodes (0: none); the old block freed once the new one exists.
+ * 0, or 1 when out of memory (nothing changed). */
+static int field_memory(cc3_instance *inst, int n) {
+    void *block = NULL;
+    if (n == (inst->field_block ? inst->field.n : 0)) return 0;
+    if (n > 0) {
+        block = calloc(1, cc_field_bytes(n));
+        if (!block) return 1;
+    }
+    free(inst->field_block);
+    inst->field_block = block;
+    memset(&inst->field, 0, sizeof inst->field);
+    if (block) cc_field_attach(&inst->field, block, n);
+    return 0;
+}
+
+/* the history field runs in co-simulation, without closed_form_only, with chi > 0 */
+static int runs_field(const cc3_data *d) { return !d->me && !d->set.closed_form_only && d->c.chi > 0.0; }
+
+static void set_start_values(cc3_data *d, int me) {
+    memset(d, 0, sizeof *d);
+    d->machine = ST_INSTANTIATED;
+    d->me = me;
+    d->par[CC_BODY1_R1] = CC_START_BODY1_R1;
+    d->par[CC_BODY1_R2] = CC_START_BODY1_R2;
+    d->par[CC_BODY2_R1] = CC_START_BODY2_R1;
+    d->par[CC_BODY2_R2] = CC_START_BODY2_R2;
+    d->par[CC_BODY1_H] = CC_START_BODY1_H;
+    d->par[CC_BODY2_H] = CC_START_BODY2_H;
+    d->par[CC_BODY1_MU_S] = CC_START_BODY1_MU_S;
+    d->par[CC_BODY2_MU_S] = CC_START_BODY2_MU_S;
+    d->par[CC_BODY1_K] = CC_START_BODY1_K;
+    d->par[CC_BODY2_K] = CC_START_BODY2_K;
+    d->par[CC_PSI] = CC_START_PSI;
+    d->set.stop_when_invalid = CC_START_STOP_WHEN_INVALID;
+    d->set.closed_form_only = CC_START_CLOSED_FORM_ONLY;
+    d->history_nodes = CC_START_HISTORY_NODES;
+    d->ms.u = CC_START_INPUT;
+    d->ms.dudt = 0.0;
+    cc_slave_start(NULL, 0, 0.0, &d->ms);
+    cc_me_start(&d->mes);
+}
+
+static int parameter_index(fmi3ValueReference vr) {
+    switch (vr) {
+    case CC_VR_BODY1_R1: return CC_BODY1_R1;
+    case CC_VR_BODY1_R2: return CC_BODY1_R2;
+    case CC_VR_BODY2_R1: return CC_BODY2_R1;
+    case CC_VR_BODY2_R2: return CC_BODY2_R2;
+    case CC_VR_BODY1_H: return CC_BODY1_H;
+    case CC_VR_BODY2_H: return CC_BODY2_H;
+    case CC_VR_BODY1_MU_S: return CC_BODY1_MU_S;
+    case CC_VR_BODY2_MU_S: return CC_BODY2_MU_S;
+    case CC_VR_BODY1_K: return CC_BODY1_K;
+    case CC_VR_BODY2_K: return CC_BODY2_K;
+    case CC_VR_PSI: return CC_PSI;
+    default: return -1;
+    }
+}
+
+static const char *variable_name(fmi3ValueReference vr) {
+    if (vr < CC_N_VARIABLES) return cc_variable_names[vr];
+    if (vr < CC_N_VARIABLES + CC_N_EXTRA_VARIABLES) return cc_extra_variable_names[vr - CC_N_VARIABLES];
+    return "(unknown)";
+}
+
+static const cc_constants *constants(cc3_instance *inst, const char *fname, fmi3Status *status) {
+    if (inst->d.initialized) return &inst->d.c;
+    if (!inst->prov_fresh) {
+        inst->prov_ok = cc_derive(inst->d.par, &inst->prov, inst->prov_msg, sizeof inst->prov_msg) == 0;
+        inst->prov_fresh = 1;
+    }
+    if (!inst->prov_ok) {
+        cc3_log(inst, fmi3Error, "%s: outputs cannot be evaluated: %s", fname, inst->prov_msg);
+        inst->d.machine = ST_ERROR;
+        *status = fmi3Error;
+        return NULL;
+    }
+    return &inst->prov;
+}
+
+static void mark_dirty(cc3_instance *inst) { inst->out_fresh = 0; }
+
+/* co-simulation: the model state to evaluate with (before initialization the unloaded history
+ * with the input set, into *tmp) */
+static const cc_model_state *model_state(const cc3_instance *inst, cc_model_state *tmp) {
+    if (inst->d.initialized) return &inst->d.ms;
+    *tmp = inst->d.ms;
+    cc_slave_start(NULL, 0, inst->d.start_time, tmp);
+    return tmp;
+}
+
+/* Model Exchange: the states to evaluate with (before initialization: the start) */
+static const cc_me_state *me_state(const cc3_instance *inst, cc_me_state *tmp) {
+    if (inst->d.initialized) return &inst->d.mes;
+    cc_me_start(tmp);
+    return tmp;
+}
+
+/* The outputs for the current input (and states), cached; NULL after logging an error. */
+static const cc_values *outputs(cc3_instance *inst, const cc_constants *c, const char *fname) {
+    if (!inst->out_fresh) {
+        if (inst->d.me) {
+            cc_me_state tmp;
+            cc_me_outputs(c, me_state(inst, &tmp), inst->d.ms.u, &inst->out);
+        } else {
+            cc_model_state tmp;
+            cc_report rep;
+            rep.n_warnings = 0;
+            if (cc_slave_outputs(&inst->field, c, model_state(inst, &tmp), &inst->d.set, &inst->out, &rep)) {
+                cc3_log(inst, fmi3Error, "%s: %s", fname, rep.error);
+                inst->d.machine = ST_ERROR;
+                return NULL;
+            }
+        }
+        inst->out_fresh = inst->d.initialized;
+    }
+    return &inst->out;
+}
+
+/* the value of the Float64 output vr in v (values or partial derivatives); 0 if not an output */
+static int real_output_of(const cc3_instance *inst, fmi3ValueReference vr, const cc_values *v, double *value) {
+    switch (vr) {
+    case CC_VR_F: *value = v->F; return 1;
+    case CC_VR_DELTA0: *value = v->delta0; return 1;
+    case CC_VR_A: *value = v->a; return 1;
+    case CC_VR_B: *value = v->b; return 1;
+    case CC_VR_P_MAX: *value = v->p_max; return 1;
+    case CC_VR_CONTACT_AREA: *value = v->contact_area; return 1;
+    case CC_VR_STRAIN: *value = v->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); return 1;
+#ifdef CC_VR_STIFFNESS
+    case CC_VR_STIFFNESS: *value = v->stiffness; return 1;
+#endif
+    default: return 0;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* Common functions                                                           */
+/* ------------------------------------------------------------------------ */
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[]) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, ST_ANY, "fmi3SetDebugLogging");
+    CHECK_ARRAY(inst, nCategories, categories, "fmi3SetDebugLogging", "categories[]");
+    for (i = 0; i < nCategories; i++) {
+        const char *cat = categories[i];
+        if (!cat) FAIL(inst, "fmi3SetDebugLogging: categories[%u] is NULL", (unsigned)i);
+        if (strcmp(cat, "logStatusWarning") && strcmp(cat, "logStatusDiscard") && strcmp(cat, "logStatusError") &&
+            strcmp(cat, "logStatusFatal") && strcmp(cat, "logAll"))
+            FAIL(inst, "fmi3SetDebugLogging: unknown log category \"%s\"", cat);
+    }
+    inst->logging_on = loggingOn ? 1 : 0;
+    return fmi3OK;
+}
+
+static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3Boolean loggingOn,
+                                fmi3InstanceEnvironment env, fmi3LogMessageCallback logMessage, int me,
+                                const char *refusal) {
+    cc3_instance *inst;
+    if (!logMessage) return NULL; /* nowhere to report */
+    if (!instanceName || !*instanceName) {
+        logMessage(env, fmi3Error, "logStatusError", "fmi3Instantiate: instanceName is NULL or empty");
+        return NULL;
+    }
+    if (refusal) {
+        logMessage(env, fmi3Error, "logStatusError", refusal);
+        return NULL;
+    }
+    if (!token || strcmp(token, CC_GUID) != 0) {
+        logMessage(env, fmi3Error, "logStatusError",
+                   "fmi3Instantiate: instantiationToken does not match the token " CC_GUID " of this binary");
+        return NULL;
+    }
+    inst = (cc3_instance *)calloc(1, sizeof *inst);
+    if (!inst) {
+        logMessage(env, fmi3Error, "logStatusError", "fmi3Instantiate: out of memory");
+        return NULL;
+    }
+    inst->env = env;
+    inst->logger = logMessage;
+    inst->name = (char *)malloc(strlen(instanceName) + 1);
+    if (!inst->name) {
+        logMessage(env, fmi3Error, "logStatusError", "fmi3Instantiate: out of memory");
+        free(inst);
+        return NULL;
+    }
+    strcpy(inst->name, instanceName);
+    inst->logging_on = loggingOn ? 1 : 0;
+    set_start_values(&inst->d, me);
+    cc3_log(inst, fmi3OK, "fmi3Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created for %s", instanceName,
+            me ? "Model Exchange" : "co-simulation");
+    return inst;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage) {
+    (void)resourcePath;
+    (void)visible;
+    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 1, NULL);
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate) {
+    const char *refusal = NULL;
+    (void)resourcePath;
+    (void)visible;
+    (void)earlyReturnAllowed; /* this FMU never returns early */
+    (void)requiredIntermediateVariables;
+    (void)intermediateUpdate;
+    if (eventModeUsed)
+        refusal = "fmi3InstantiateCoSimulation: eventModeUsed = true, but " CC_MODEL_IDENTIFIER
+                  " has no event mode in co-simulation (hasEventMode = false)";
+    else if (nRequiredIntermediateVariables > 0)
+        refusal = "fmi3InstantiateCoSimulation: " CC_MODEL_IDENTIFIER
+                  " provides no intermediate update (providesIntermediateUpdate = false): "
+                  "nRequiredIntermediateVariables must be 0";
+    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 0, refusal);
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                               fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption) {
+    (void)instanceName;
+    (void)instantiationToken;
+    (void)resourcePath;
+    (void)visible;
+    (void)loggingOn;
+    (void)clockUpdate;
+    (void)lockPreemption;
+    (void)unlockPreemption;
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateScheduledExecution: " CC_MODEL_IDENTIFIER
+                   " supports co-simulation and Model Exchange only");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    if (!inst) return;
+    field_memory(inst, 0);
+    free(inst->name);
+    free(inst);
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    char r[40], r2[40];
+    (void)toleranceDefined;
+    (void)tolerance;
+    CHECK_STATE(inst, ST_INSTANTIATED, "fmi3EnterInitializationMode");
+    if (!isfinite(startTime)) {
+        repr(startTime, r);
+        FAIL(inst, "fmi3EnterInitializationMode: startTime = %s s is not finite", r);
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        repr(startTime, r);
+        repr(stopTime, r2);
+        FAIL(inst, "fmi3EnterInitializationMode: stopTime = %s s is before startTime = %s s", r2, r);
+    }
+    inst->d.start_time = startTime;
+    inst->d.time = startTime;
+    inst->d.machine = ST_INIT;
+    return fmi3OK;
+}
+
+/* Model Exchange: the running maximum at an update (end of initialization, event, completed
+ * step); fmi3OK, fmi3Warning when the closed form leaves its validity (first time), or an error
+ * with stop_when_invalid. */
+static fmi3Status me_update(cc3_instance *inst, const char *fname) {
+    cc3_data *d = &inst->d;
+    const double before = d->mes.u_max;
+    if (cc_me_update(&d->c, &d->mes, d->ms.u)) {
+        char ru[40], rt[40], rm[40];
+        repr(d->ms.u, ru);
+        repr(d->time, rt);
+        repr(before, rm);
+        mark_dirty(inst);
+#if CC_APPROACH_MODEL
+#define CC3_FALL "the approach delta0 = %s m at t = %s s is below its largest value so far, %s m"
+#else
+#define CC3_FALL "with F = %s N at t = %s s, K F is below its largest value so far, %s N"
+#endif
+        if (d->set.stop_when_invalid)
+            FAIL(inst, "%s: " CC3_FALL ": the contact zone shrinks, outside the closed form's validity (Model "
+                       "Exchange runs the closed form only); stop_when_invalid = true: simulation stopped",
+                 fname, ru, rt, rm);
+        if (!d->mes.invalid_warned) {
+            d->mes.invalid_warned = 1;
+            cc3_log(inst, fmi3Warning, "%s: " CC3_FALL ": the contact zone shrinks, outside the closed form's "
+                                       "validity (Model Exchange runs the closed form only); valid = false from now on",
+                    fname, ru, rt, rm);
+            return fmi3Warning;
+        }
+#undef CC3_FALL
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    char msg[512];
+    cc3_data *d;
+    CHECK_STATE(inst, ST_INIT, "fmi3ExitInitializationMode");
+    d = &inst->d;
+    if (cc_derive(d->par, &d->c, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
+    if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
+    if (field_memory(inst, runs_field(d) ? d->history_nodes : 0))
+        FAIL(inst, "initialization refused: out of memory for the history field (%lu bytes, history_nodes = %d)",
+             (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
+    d->time = d->start_time;
+    cc_slave_start(&inst->field, runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
+    cc_me_start(&d->mes);
+    d->initialized = 1;
+    mark_dirty(inst);
+    {
+        char r[5][40];
+        repr(d->c.s, r[0]);
+        repr(d->c.m, r[1]);
+        repr(d->c.chi, r[2]);
+        repr(d->c.C, r[3]);
+        repr(d->c.theta, r[4]);
+        cc3_log(inst, fmi3OK, "initialized: s = %s, m = %s Pa/m3, chi = %s 1/s, C = %s N/m6, theta = %s rad", r[0],
+                r[1], r[2], r[3], r[4]);
+    }
+    if (d->me) {
+        d->machine = ST_EVENT;
+        return me_update(inst, "fmi3ExitInitializationMode");
+    }
+    d->machine = ST_STEP;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_CONT | ST_STEP, "fmi3EnterEventMode");
+    CHECK_TYPE(inst, 1, "fmi3EnterEventMode (co-simulation has no event mode: hasEventMode = false)");
+    inst->d.machine = ST_EVENT;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_RUNNING, "fmi3Terminate");
+    inst->d.machine = ST_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_ANY, "fmi3Reset");
+    field_memory(inst, 0);
+    set_start_values(&inst->d, inst->d.me);
+    inst->prov_fresh = 0;
+    mark_dirty(inst);
+    return fmi3OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Getters and setters                                                        */
+/* ------------------------------------------------------------------------ */
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[],
+                          size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    fmi3Status status = fmi3OK;
+    const cc_constants *k = NULL;
+    const cc_values *o = NULL;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi3GetFloat64");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3GetFloat64", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3GetFloat64", "values[]");
+    if (nValues != nvr)
+        FAIL(inst, "fmi3GetFloat64: nValues = %lu, expected nValueReferences = %lu (scalar variables only)",
+             (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        const int p = parameter_index(vr[i]);
+        if (p >= 0) {
+            value[i] = inst->d.par[p];
+            continue;
+        }
+        if (vr[i] == CC_VR_INPUT) {
+            value[i] = inst->d.ms.u;
+            continue;
+        }
+        switch (vr[i]) {
+        case CC_VR_DER_INPUT: value[i] = inst->d.ms.dudt; continue;
+        case CC_VR_TIME: value[i] = inst->d.time; continue;
+        case CC_VR_F_INT:
+            value[i] = !inst->d.initialized ? 0.0 : inst->d.me ? inst->d.mes.x[CC_ME_X_F_INT] : inst->d.ms.hist.F_int;
+            continue;
+        case CC_VR_J: case CC_VR_DER_F_INT: case CC_VR_DER_J:
+            if (!inst->d.me)
+                FAIL(inst, "fmi3GetFloat64: %s is a variable of Model Exchange: not available in co-simulation (the "
+                           "co-simulation history carries the centre pressure instead of J)", variable_name(vr[i]));
+            if (vr[i] == CC_VR_J) {
+                value[i] = inst->d.initialized ? inst->d.mes.x[CC_ME_X_J] : 0.0;
+            } else {
+                double dx[CC_ME_NX];
+                cc_me_state tmp;
+                if (!k && !(k = constants(inst, "fmi3GetFloat64", &status))) return status;
+                cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, dx);
+                value[i] = dx[vr[i] == CC_VR_DER_F_INT ? CC_ME_X_F_INT : CC_ME_X_J];
+                if (!isfinite(value[i]))
+                    FAIL(inst, "fmi3GetFloat64: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                         variable_name(vr[i]));
+            }
+            continue;
+        case CC_VR_F: case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
+        case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
+        case CC_VR_STRAIN:
+#ifdef CC_VR_STIFFNESS
+        case CC_VR_STIFFNESS:
+#endif
+            break;
+        default:
+            FAIL(inst, "fmi3GetFloat64: value reference %u is not a Float64 variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+        if (!k && !(k = constants(inst, "fmi3GetFloat64", &status))) return status;
+        switch (vr[i]) {
+        case CC_VR_R1: value[i] = k->R1; continue;
+        case CC_VR_R2: value[i] = k->R2; continue;
+        case CC_VR_S: value[i] = k->s; continue;
+        case CC_VR_CHI: value[i] = k->chi; continue;
+        case CC_VR_M: value[i] = k->m; continue;
+        case CC_VR_THETA: value[i] = k->theta; continue;
+        default: break;
+        }
+        if (!o && !(o = outputs(inst, k, "fmi3GetFloat64"))) return fmi3Error;
+        real_output_of(inst, vr[i], o, &value[i]);
+        if (!isfinite(value[i])) {
+            char r[40];
+            repr(inst->d.ms.u, r);
+            FAIL(inst, "fmi3GetFloat64: %s is not finite with " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " (" CC_INPUT_NOUN
+                       " out of floating-point range)", variable_name(vr[i]), r);
+        }
+    }
+    return status;
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 value[],
+                        size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi3GetInt32");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3GetInt32", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3GetInt32", "values[]");
+    if (nValues != nvr) FAIL(inst, "fmi3GetInt32: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != CC_VR_HISTORY_NODES)
+            FAIL(inst, "fmi3GetInt32: value reference %u is not an Int32 variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        value[i] = inst->d.history_nodes;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean value[],
+                          size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    fmi3Status status = fmi3OK;
+    size_t i;
+    CHECK_STATE(inst, MASK_GET, "fmi3GetBoolean");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3GetBoolean", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3GetBoolean", "values[]");
+    if (nValues != nvr)
+        FAIL(inst, "fmi3GetBoolean: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == CC_VR_STOP_WHEN_INVALID) {
+            value[i] = inst->d.set.stop_when_invalid ? fmi3True : fmi3False;
+        } else if (vr[i] == CC_VR_CLOSED_FORM_ONLY) {
+            value[i] = inst->d.set.closed_form_only ? fmi3True : fmi3False;
+        } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
+            const cc_constants *k = constants(inst, "fmi3GetBoolean", &status);
+            const cc_values *o;
+            if (!k) return status;
+            if (!(o = outputs(inst, k, "fmi3GetBoolean"))) return fmi3Error;
+            value[i] = (vr[i] == CC_VR_VALID ? o->valid : o->unloading) ? fmi3True : fmi3False;
+        } else {
+            FAIL(inst, "fmi3GetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return status;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 value[],
+                          size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    char r[40];
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi3SetFloat64");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3SetFloat64", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3SetFloat64", "values[]");
+    if (nValues != nvr)
+        FAIL(inst, "fmi3SetFloat64: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        const int p = parameter_index(vr[i]);
+        if (vr[i] == CC_VR_INPUT) {
+            if (!isfinite(value[i])) {
+                repr(value[i], r);
+                FAIL(inst, CC_INPUT_NOUN " " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " is not finite: value refused (the "
+                     CC_INPUT_NOUN " must be a finite number)", r);
+            }
+            inst->d.ms.u = value[i];
+            mark_dirty(inst);
+        } else if (vr[i] == CC_VR_DER_INPUT) {
+            if (!isfinite(value[i])) {
+                repr(value[i], r);
+                FAIL(inst, "input derivative der(" CC_INPUT_NAME ") = %s " CC_INPUT_UNIT "/s is not finite: value "
+                           "refused", r);
+            }
+            inst->d.ms.dudt = value[i];
+        } else if (p >= 0) {
+            if (!(inst->d.machine & MASK_SET_PARAMETER))
+                FAIL(inst, "fmi3SetFloat64: %s is a fixed parameter: it cannot be set in the %s state",
+                     cc_parameter_names[p], state_name(inst->d.machine));
+            inst->d.par[p] = value[i];
+            inst->prov_fresh = 0;
+            mark_dirty(inst);
+        } else if ((vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') ||
+                   (vr[i] >= CC_N_VARIABLES && vr[i] < CC_N_VARIABLES + CC_N_EXTRA_VARIABLES)) {
+            FAIL(inst, "fmi3SetFloat64: %s (value reference %u) is not an input or a parameter: it cannot be set%s",
+                 variable_name(vr[i]), (unsigned)vr[i],
+                 vr[i] == CC_VR_F_INT || vr[i] == CC_VR_J ? " (continuous states: fmi3SetContinuousStates)" : "");
+        } else {
+            FAIL(inst, "fmi3SetFloat64: value reference %u is not a Float64 variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 value[],
+                        size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi3SetInt32");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3SetInt32", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3SetInt32", "values[]");
+    if (nValues != nvr) FAIL(inst, "fmi3SetInt32: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != CC_VR_HISTORY_NODES)
+            FAIL(inst, "fmi3SetInt32: value reference %u is not an Int32 variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        if (!(inst->d.machine & MASK_SET_PARAMETER))
+            FAIL(inst, "fmi3SetInt32: history_nodes is a fixed parameter: it cannot be set in the %s state",
+                 state_name(inst->d.machine));
+        inst->d.history_nodes = value[i];
+        mark_dirty(inst);
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean value[],
+                          size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, MASK_SET_INPUT, "fmi3SetBoolean");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3SetBoolean", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3SetBoolean", "values[]");
+    if (nValues != nvr)
+        FAIL(inst, "fmi3SetBoolean: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] == CC_VR_STOP_WHEN_INVALID || vr[i] == CC_VR_CLOSED_FORM_ONLY) {
+            if (!(inst->d.machine & MASK_SET_PARAMETER))
+                FAIL(inst, "fmi3SetBoolean: %s is a fixed parameter: it cannot be set in the %s state",
+                     variable_name(vr[i]), state_name(inst->d.machine));
+            if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.set.stop_when_invalid = value[i] ? 1 : 0;
+            else inst->d.set.closed_form_only = value[i] ? 1 : 0;
+            mark_dirty(inst);
+        } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
+            FAIL(inst, "fmi3SetBoolean: %s (value reference %u) is an output: it cannot be set", variable_name(vr[i]),
+                 (unsigned)vr[i]);
+        } else {
+            FAIL(inst, "fmi3SetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
+                 (unsigned)vr[i]);
+        }
+    }
+    return fmi3OK;
+}
+
+/* Types this FMU has no variable of: a call with value references is an error naming the first. */
+#define NO_VARIABLES_OF_TYPE(fname, type_name)                                                                     \
+    do {                                                                                                           \
+        cc3_instance *inst = (cc3_instance *)instance;                                                             \
+        CHECK_STATE(inst, ST_ANY, fname);                                                                          \
+        CHECK_ARRAY(inst, nvr, vr, fname, "valueReferences[]");                                                    \
+        if (nvr > 0)                                                                                               \
+            FAIL(inst, fname ": value reference %u is not a " type_name " variable (" CC_MODEL_IDENTIFIER          \
+                             " has none)", (unsigned)vr[0]);                                                       \
+        return fmi3OK;                                                                                             \
+    } while (0)
+
+#define GETSET_NONE(T, CT)                                                                                         \
+    fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, CT value[],           \
+                          size_t nValues) {                                                                        \
+        (void)value;                                                                                               \
+        (void)nValues;                                                                                             \
+        NO_VARIABLES_OF_TYPE("fmi3Get" #T, #T);                                                                    \
+    }                                                                                                              \
+    fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const CT value[],     \
+                          size_t nValues) {                                                                        \
+        (void)value;                                                                                               \
+        (void)nValues;                                                                                             \
+        NO_VARIABLES_OF_TYPE("fmi3Set" #T, #T);                                                                    \
+    }
+
+GETSET_NONE(Float32, fmi3Float32)
+GETSET_NONE(Int8, fmi3Int8)
+GETSET_NONE(UInt8, fmi3UInt8)
+GETSET_NONE(Int16, fmi3Int16)
+GETSET_NONE(UInt16, fmi3UInt16)
+GETSET_NONE(UInt32, fmi3UInt32)
+GETSET_NONE(Int64, fmi3Int64)
+GETSET_NONE(UInt64, fmi3UInt64)
+GETSET_NONE(String, fmi3String)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
+                         fmi3Binary value[], size_t nValues) {
+    (void)valueSizes;
+    (void)value;
+    (void)nValues;
+    NO_VARIABLES_OF_TYPE("fmi3GetBinary", "Binary");
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
+                         const fmi3Binary value[], size_t nValues) {
+    (void)valueSizes;
+    (void)value;
+    (void)nValues;
+    NO_VARIABLES_OF_TYPE("fmi3SetBinary", "Binary");
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock value[]) {
+    (void)value;
+    NO_VARIABLES_OF_TYPE("fmi3GetClock", "Clock");
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock value[]) {
+    (void)value;
+    NO_VARIABLES_OF_TYPE("fmi3SetClock", "Clock");
+}
+
+/* Functions of FMI 3.0 this FMU does not provide (its model description says so): an error. */
+#define UNSUPPORTED(fname, why)                                                                                    \
+    do {                                                                                                           \
+        cc3_instance *inst = (cc3_instance *)instance;                                                             \
+        if (!inst) return fmi3Error;                                                                               \
+        FAIL(inst, fname ": not supported by " CC_MODEL_IDENTIFIER " (" why ")");                                  \
+    } while (0)
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                               size_t *nDependencies) {
+    (void)valueReference;
+    (void)nDependencies;
+    UNSUPPORTED("fmi3GetNumberOfVariableDependencies", "the dependencies are in <ModelStructure>");
+}
+
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                       size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+                                       size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+                                       size_t nDependencies) {
+    (void)dependent;
+    (void)elementIndicesOfDependent;
+    (void)independents;
+    (void)elementIndicesOfIndependents;
+    (void)dependencyKinds;
+    (void)nDependencies;
+    UNSUPPORTED("fmi3GetVariableDependencies", "the dependencies are in <ModelStructure>");
+}
+
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED("fmi3EnterConfigurationMode", "no structural parameters");
+}
+
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    UNSUPPORTED("fmi3ExitConfigurationMode", "no structural parameters");
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                  fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
+    (void)vr; (void)nvr; (void)intervals; (void)qualifiers;
+    UNSUPPORTED("fmi3GetIntervalDecimal", "no clocks");
+}
+
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                   fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
+    (void)vr; (void)nvr; (void)counters; (void)resolutions; (void)qualifiers;
+    UNSUPPORTED("fmi3GetIntervalFraction", "no clocks");
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                               fmi3Float64 shifts[]) {
+    (void)vr; (void)nvr; (void)shifts;
+    UNSUPPORTED("fmi3GetShiftDecimal", "no clocks");
+}
+
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    UNSUPPORTED("fmi3GetShiftFraction", "no clocks");
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                  const fmi3Float64 intervals[]) {
+    (void)vr; (void)nvr; (void)intervals;
+    UNSUPPORTED("fmi3SetIntervalDecimal", "no clocks");
+}
+
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                   const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    UNSUPPORTED("fmi3SetIntervalFraction", "no clocks");
+}
+
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                               const fmi3Float64 shifts[]) {
+    (void)vr; (void)nvr; (void)shifts;
+    UNSUPPORTED("fmi3SetShiftDecimal", "no clocks");
+}
+
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+    (void)vr; (void)nvr; (void)counters; (void)resolutions;
+    UNSUPPORTED("fmi3SetShiftFraction", "no clocks");
+}
+
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    UNSUPPORTED("fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates = false");
+}
+
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                      fmi3Float64 activationTime) {
+    (void)clockReference;
+    (void)activationTime;
+    UNSUPPORTED("fmi3ActivateModelPartition", "no scheduled execution");
+}
+
+/* ------------------------------------------------------------------------ */
+/* FMU state                                                                  */
+/* ------------------------------------------------------------------------ */
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    cc3_state *copy;
+    int n;
+    CHECK_STATE(inst, ST_ANY, "fmi3GetFMUState");
+    if (!FMUState) FAIL(inst, "fmi3GetFMUState: argument FMUState is NULL");
+    n = inst->d.ms.fs.nodes;
+    copy = (cc3_state *)*FMUState;
+    if (copy && copy->d.ms.fs.nodes != n) {
+        free(copy);
+        *FMUState = copy = NULL;
+    }
+    if (!copy) {
+        copy = (cc3_state *)calloc(1, state_object_bytes(n));
+        if (!copy) FAIL(inst, "fmi3GetFMUState: out of memory");
+    }
+    copy->d = inst->d;
+    if (n > 0) {
+        memcpy(copy->arrays, inst->field.I, (size_t)n * sizeof(double));
+        memcpy(copy->arrays + n, inst->field.P, (size_t)n * sizeof(double));
+    }
+    *FMUState = copy;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    const cc3_state *st = (const cc3_state *)FMUState;
+    int n;
+    CHECK_STATE(inst, ST_ANY, "fmi3SetFMUState");
+    if (!FMUState) FAIL(inst, "fmi3SetFMUState: argument FMUState is NULL");
+    if (st->d.me != inst->d.me)
+        FAIL(inst, "fmi3SetFMUState: the FMU state belongs to a %s instance, this one is %s: state not restored",
+             st->d.me ? "Model Exchange" : "co-simulation", inst->d.me ? "Model Exchange" : "co-simulation");
+    n = st->d.ms.fs.nodes;
+    if (field_memory(inst, n))
+        FAIL(inst, "fmi3SetFMUState: out of memory for the history field (%lu bytes): state not restored",
+             (unsigned long)cc_field_bytes(n));
+    inst->d = st->d;
+    if (n > 0) {
+        memcpy(inst->field.I, st->arrays, (size_t)n * sizeof(double));
+        memcpy(inst->field.P, st->arrays + n, (size_t)n * sizeof(double));
+        cc_field_forget(&inst->field);
+    }
+    inst->prov_fresh = 0;
+    mark_dirty(inst);
+    return fmi3OK;
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_ANY, "fmi3FreeFMUState");
+    if (!FMUState) FAIL(inst, "fmi3FreeFMUState: argument FMUState is NULL");
+    free(*FMUState);
+    *FMUState = NULL;
+    return fmi3OK;
+}
+
+static size_t serialized_bytes(int n) {
+    return CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data) + 2 * (size_t)n * sizeof(double);
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_ANY, "fmi3SerializedFMUStateSize");
+    if (!FMUState) FAIL(inst, "fmi3SerializedFMUStateSize: argument FMUState is NULL");
+    if (!size) FAIL(inst, "fmi3SerializedFMUStateSize: argument size is NULL");
+    *size = serialized_bytes(((const cc3_state *)FMUState)->d.ms.fs.nodes);
+    return fmi3OK;
+}
+
+static void put_u32(fmi3Byte *p, unsigned long v) {
+    int i;
+    for (i = 0; i < 4; i++) p[i] = (fmi3Byte)((v >> (8 * i)) & 0xffu);
+}
+
+static unsigned long get_u32(const fmi3Byte *p) {
+    unsigned long v = 0;
+    int i;
+    for (i = 0; i < 4; i++) v |= (unsigned long)p[i] << (8 * i);
+    return v;
+}
+
+static void fnv1a64(const fmi3Byte *p, size_t n, unsigned long *lo, unsigned long *hi) {
+    unsigned long long h = 0xcbf29ce484222325ULL;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ULL;
+    }
+    *lo = (unsigned long)(h & 0xffffffffULL);
+    *hi = (unsigned long)((h >> 32) & 0xffffffffULL);
+}
+
+static int is_flag(int v) { return v == 0 || v == 1; }
+
+static int finite_nonnegative(const double *v, int n) {
+    int j;
+    for (j = 0; j < n; j++)
+        if (!(v[j] >= 0.0 && v[j] <= DBL_MAX)) return 0;
+    return 1;
+}
+
+/* What is wrong with a deserialized state, or NULL (see the FMI 2.0 layer's state_problem). */
+static const char *state_problem(const cc3_data *d, const double *I, const double *P) {
+    const cc_field_state *fs = &d->ms.fs;
+    const int running = (d->machine & (ST_RUNNING | ST_TERMINATED)) != 0;
+    const char *problem;
+    cc_constants c;
+    if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
+        return "machine state";
+    if (d->me ? (d->machine == ST_STEP) : (d->machine & (ST_EVENT | ST_CONT)) != 0) return "machine state";
+    if (!(is_flag(d->me) && is_flag(d->set.stop_when_invalid) && is_flag(d->initialized) &&
+          is_flag(d->set.closed_form_only) && is_flag(fs->has_unloaded)))
+        return "flags";
+    if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
+    if (!(isfinite(d->ms.u) && isfinite(d->ms.dudt) && isfinite(d->start_time) && isfinite(d->time)))
+        return CC_INPUT_NOUN " or time";
+    if (d->initialized) {
+        char msg[512];
+        if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
+        if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) return "history_nodes";
+    }
+    if (fs->nodes != (d->initialized && runs_field(d) ? d->history_nodes : 0)) return "history field size";
+    if (!(fs->dr >= 0.0 && fs->dr <= DBL_MAX && (fs->load >= 0.0 || fs->load == -1.0) && fs->load <= DBL_MAX &&
+          isfinite(fs->delta0)))
+        return "history field";
+    if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
+        return "history field";
+    if ((problem = cc_me_state_problem(&d->mes)) != NULL) return problem;
+    return cc_slave_state_problem(d->initialized ? &c : NULL, &d->ms);
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    const cc3_state *st = (const cc3_state *)FMUState;
+    size_t expected;
+    int n;
+    CHECK_STATE(inst, ST_ANY, "fmi3SerializeFMUState");
+    if (!FMUState) FAIL(inst, "fmi3SerializeFMUState: argument FMUState is NULL");
+    if (!serializedState) FAIL(inst, "fmi3SerializeFMUState: argument serializedState is NULL");
+    n = st->d.ms.fs.nodes;
+    expected = serialized_bytes(n);
+    if (size != expected)
+        FAIL(inst, "fmi3SerializeFMUState: size = %lu, expected %lu (fmi3SerializedFMUStateSize)",
+             (unsigned long)size, (unsigned long)expected);
+    memset(serializedState, 0, size);
+    memcpy(serializedState, cc3_magic, 8);
+    put_u32(serializedState + 8, CC3_STATE_VERSION);
+    put_u32(serializedState + 12, (unsigned long)(size - CC3_STATE_HEADER));
+    put_u32(serializedState + CC3_STATE_HEADER, (unsigned long)sizeof(cc3_data));
+    put_u32(serializedState + CC3_STATE_HEADER + 4, (unsigned long)n);
+    memcpy(serializedState + CC3_STATE_HEADER + CC3_STATE_PREFIX, &st->d, sizeof(cc3_data));
+    if (n > 0)
+        memcpy(serializedState + CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data), st->arrays,
+               2 * (size_t)n * sizeof(double));
+    {
+        unsigned long lo, hi;
+        fnv1a64(serializedState + CC3_STATE_HEADER, size - CC3_STATE_HEADER, &lo, &hi);
+        put_u32(serializedState + 16, lo);
+        put_u32(serializedState + 20, hi);
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    const fmi3Byte *blob = serializedState;
+    cc3_data tmp;
+    cc3_state *dest;
+    const char *problem;
+    unsigned long lo, hi, version, n;
+    CHECK_STATE(inst, ST_ANY, "fmi3DeserializeFMUState");
+    if (!serializedState) FAIL(inst, "fmi3DeserializeFMUState: argument serializedState is NULL");
+    if (!FMUState) FAIL(inst, "fmi3DeserializeFMUState: argument FMUState is NULL");
+    if (size < CC3_STATE_HEADER || memcmp(blob, cc3_magic, 8) != 0)
+        FAIL(inst, "fmi3DeserializeFMUState: the %lu bytes are not an FMU state serialized by this binary (format "
+                   CC_MODEL_IDENTIFIER " FMI 3.0 state version %u)", (unsigned long)size, CC3_STATE_VERSION);
+    version = get_u32(blob + 8);
+    if (version != CC3_STATE_VERSION)
+        FAIL(inst, "fmi3DeserializeFMUState: serialized FMU state version %lu is not one this FMU reads (version %u): "
+                   "refused", version, CC3_STATE_VERSION);
+    if (size < CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data) || get_u32(blob + 12) != size - CC3_STATE_HEADER ||
+        get_u32(blob + CC3_STATE_HEADER) != sizeof(cc3_data) ||
+        (n = get_u32(blob + CC3_STATE_HEADER + 4)) > CC_FIELD_MAX_NODES || size != serialized_bytes((int)n))
+        FAIL(inst, "fmi3DeserializeFMUState: the %lu bytes are not an FMU state serialized by this binary (format "
+                   CC_MODEL_IDENTIFIER " FMI 3.0 state version %u)", (unsigned long)size, CC3_STATE_VERSION);
+    fnv1a64(blob + CC3_STATE_HEADER, size - CC3_STATE_HEADER, &lo, &hi);
+    if (get_u32(blob + 16) != lo || get_u32(blob + 20) != hi)
+        FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (checksum mismatch): refused");
+    memcpy(&tmp, blob + CC3_STATE_HEADER + CC3_STATE_PREFIX, sizeof tmp);
+    if (tmp.ms.fs.nodes != (int)n)
+        FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (history field size): refused");
+    if (tmp.history_nodes != inst->d.history_nodes)
+        FAIL(inst, "fmi3DeserializeFMUState: the FMU state has history_nodes = %d, this instance %d: refused (set "
+                   "history_nodes = %d before fmi3ExitInitializationMode to restore it)", tmp.history_nodes,
+             inst->d.history_nodes, tmp.history_nodes);
+    dest = (cc3_state *)calloc(1, state_object_bytes((int)n));
+    if (!dest) FAIL(inst, "fmi3DeserializeFMUState: out of memory");
+    if (n > 0)
+        memcpy(dest->arrays, blob + CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data), 2 * n * sizeof(double));
+    if ((problem = state_problem(&tmp, dest->arrays, dest->arrays + n)) != NULL) {
+        free(dest);
+        FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (%s): refused", problem);
+    }
+    dest->d = tmp;
+    free(*FMUState);
+    *FMUState = dest;
+    return fmi3OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Partial derivatives                                                        */
+/* ------------------------------------------------------------------------ */
+
+/* The partial derivatives at the current state: of unknown vr (a Float64 output, der(F_int) or
+ * der(J) in Model Exchange) with respect to known k (the input, F_int or J in Model Exchange). */
+typedef struct {
+    int me;
+    cc_values dy_du, dy_dx[CC_ME_NX];
+    double ddx_du[CC_ME_NX], ddx_dx[CC_ME_NX][CC_ME_NX];
+} cc3_jacobian;
+
+static int known_index(const cc3_instance *inst, fmi3ValueReference vr) {
+    if (vr == CC_VR_INPUT) return 0;
+    if (inst->d.me && vr == CC_VR_F_INT) return 1 + CC_ME_X_F_INT;
+    if (inst->d.me && vr == CC_VR_J) return 1 + CC_ME_X_J;
+    return -1;
+}
+
+/* 1 and *value, or 0 if vr is not an unknown of this instance */
+static int partial(const cc3_instance *inst, const cc3_jacobian *jac, fmi3ValueReference vr, int known, double *value) {
+    if (jac->me && (vr == CC_VR_DER_F_INT || vr == CC_VR_DER_J)) {
+        const int i = vr == CC_VR_DER_F_INT ? CC_ME_X_F_INT : CC_ME_X_J;
+        *value = known == 0 ? jac->ddx_du[i] : jac->ddx_dx[i][known - 1];
+        return 1;
+    }
+    if (vr == CC_VR_INPUT) {
+        *value = known == 0 ? 1.0 : 0.0;
+        return 1;
+    }
+    if (vr == CC_VR_THETA) { /* depends on parameters only */
+        *value = 0.0;
+        return 1;
+    }
+    return real_output_of(inst, vr, known == 0 ? &jac->dy_du : &jac->dy_dx[known - 1], value);
+}
+
+static fmi3Status derivatives_common(cc3_instance *inst, const char *fname, int adjoint,
+                                     const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                     const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                     size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    fmi3Status status = fmi3OK;
+    const cc_constants *k;
+    cc3_jacobian jac;
+    size_t i, j;
+    const size_t n_seed = adjoint ? nUnknowns : nKnowns, n_out = adjoint ? nKnowns : nUnknowns;
+    CHECK_STATE(inst, MASK_GET, fname);
+    CHECK_ARRAY(inst, nUnknowns, unknowns, fname, "unknowns[]");
+    CHECK_ARRAY(inst, nKnowns, knowns, fname, "knowns[]");
+    CHECK_ARRAY(inst, nSeed, seed, fname, "seed[]");
+    CHECK_ARRAY(inst, nSensitivity, sensitivity, fname, "sensitivity[]");
+    if (nSeed != n_seed || nSensitivity != n_out)
+        FAIL(inst, "%s: nSeed = %lu and nSensitivity = %lu, expected %lu and %lu (scalar variables only)", fname,
+             (unsigned long)nSeed, (unsigned long)nSensitivity, (unsigned long)n_seed, (unsigned long)n_out);
+    for (j = 0; j < nKnowns; j++)
+        if (known_index(inst, knowns[j]) < 0)
+            FAIL(inst, "%s: known value reference %u (%s) is not the input " CC_INPUT_NAME "%s", fname,
+                 (unsigned)knowns[j], variable_name(knowns[j]),
+                 inst->d.me ? " or a continuous state (F_int, J)" : " (co-simulation: derivatives with respect to "
+                                                                    "the input only)");
+    for (i = 0; i < nSeed; i++)
+        if (!isfinite(seed[i])) {
+            char r[40];
+            repr(seed[i], r);
+            FAIL(inst, "%s: seed[%u] = %s is not finite", fname, (unsigned)i, r);
+        }
+    if (!(k = constants(inst, fname, &status))) return status;
+    memset(&jac, 0, sizeof jac);
+    jac.me = inst->d.me;
+    if (inst->d.me) {
+        cc_me_state tmp;
+        cc_me_jacobian(k, me_state(inst, &tmp), inst->d.ms.u, &jac.dy_du, jac.dy_dx, jac.ddx_du, jac.ddx_dx);
+    } else {
+        cc_model_state tmp;
+        cc_report rep;
+        rep.n_warnings = 0;
+        if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &jac.dy_du, &rep))
+            FAIL(inst, "%s: %s", fname, rep.error);
+    }
+    for (i = 0; i < n_out; i++) sensitivity[i] = 0.0;
+    for (i = 0; i < nUnknowns; i++) {
+        for (j = 0; j < nKnowns; j++) {
+            double d;
+            if (!partial(inst, &jac, unknowns[i], known_index(inst, knowns[j]), &d))
+                FAIL(inst, "%s: unknown value reference %u (%s) is not a Float64 output%s", fname, (unsigned)unknowns[i],
+                     variable_name(unknowns[i]), inst->d.me ? " or a state derivative" : "");
+            if (adjoint) sensitivity[j] += d * seed[i];
+            else sensitivity[i] += d * seed[j];
+        }
+    }
+    for (i = 0; i < n_out; i++)
+        if (!isfinite(sensitivity[i]))
+            FAIL(inst, "%s: sensitivity[%u] is not finite (" CC_INPUT_NOUN " out of floating-point range)", fname,
+                 (unsigned)i);
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                        size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    if (!inst) return fmi3Error;
+    return derivatives_common(inst, "fmi3GetDirectionalDerivative", 0, unknowns, nUnknowns, knowns, nKnowns, seed,
+                              nSeed, sensitivity, nSensitivity);
+}
+
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    if (!inst) return fmi3Error;
+    return derivatives_common(inst, "fmi3GetAdjointDerivative", 1, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed,
+                              sensitivity, nSensitivity);
+}
+
+/* ------------------------------------------------------------------------ */
+/* Model Exchange                                                             */
+/* ------------------------------------------------------------------------ */
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_EVENT, "fmi3UpdateDiscreteStates");
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = fmi3False;
+    if (nextEventTimeDefined) *nextEventTimeDefined = fmi3False;
+    if (nextEventTime) *nextEventTime = 0.0;
+    return me_update(inst, "fmi3UpdateDiscreteStates");
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_EVENT, "fmi3EnterContinuousTimeMode");
+    inst->d.machine = ST_CONT;
+    return fmi3OK;
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK_STATE(inst, ST_CONT, "fmi3CompletedIntegratorStep");
+    if (!enterEventMode || !terminateSimulation)
+        FAIL(inst, "fmi3CompletedIntegratorStep: argument enterEventMode or terminateSimulation is NULL");
+    *enterEventMode = fmi3False;
+    *terminateSimulation = fmi3False;
+    return me_update(inst, "fmi3CompletedIntegratorStep");
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_EVENT | ST_CONT, "fmi3SetTime");
+    if (!isfinite(time)) {
+        char r[40];
+        repr(time, r);
+        FAIL(inst, "fmi3SetTime: time = %s s is not finite", r);
+    }
+    inst->d.time = time;
+    return fmi3OK;
+}
+
+#define CHECK_NX(inst, n, fname)                                                                                   \
+    do {                                                                                                           \
+        if ((n) != CC_ME_NX)                                                                                       \
+            FAIL((inst), "%s: nContinuousStates = %lu, this FMU has %d (F_int, J)", (fname), (unsigned long)(n),   \
+                 CC_ME_NX);                                                                                        \
+    } while (0)
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t nx) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, ST_EVENT | ST_CONT, "fmi3SetContinuousStates");
+    CHECK_ARRAY(inst, nx, x, "fmi3SetContinuousStates", "continuousStates[]");
+    CHECK_NX(inst, nx, "fmi3SetContinuousStates");
+    for (i = 0; i < nx; i++)
+        if (!isfinite(x[i])) {
+            char r[40];
+            repr(x[i], r);
+            FAIL(inst, "fmi3SetContinuousStates: %s = %s is not finite: states refused",
+                 i == CC_ME_X_F_INT ? "F_int" : "J", r);
+        }
+    for (i = 0; i < nx; i++) inst->d.mes.x[i] = x[i];
+    mark_dirty(inst);
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nx) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    fmi3Status status = fmi3OK;
+    const cc_constants *k;
+    cc_me_state tmp;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi3GetContinuousStateDerivatives");
+    CHECK_TYPE(inst, 1, "fmi3GetContinuousStateDerivatives");
+    CHECK_ARRAY(inst, nx, derivatives, "fmi3GetContinuousStateDerivatives", "derivatives[]");
+    CHECK_NX(inst, nx, "fmi3GetContinuousStateDerivatives");
+    if (!(k = constants(inst, "fmi3GetContinuousStateDerivatives", &status))) return status;
+    cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, derivatives);
+    for (i = 0; i < nx; i++)
+        if (!isfinite(derivatives[i]))
+            FAIL(inst, "fmi3GetContinuousStateDerivatives: der(%s) is not finite (" CC_INPUT_NOUN
+                       " out of floating-point range)", i == CC_ME_X_F_INT ? "F_int" : "J");
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t ni) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    (void)eventIndicators;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi3GetEventIndicators");
+    if (ni != 0) FAIL(inst, "fmi3GetEventIndicators: nEventIndicators = %lu, this FMU has none", (unsigned long)ni);
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t nx) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    cc_me_state tmp;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi3GetContinuousStates");
+    CHECK_TYPE(inst, 1, "fmi3GetContinuousStates");
+    CHECK_ARRAY(inst, nx, x, "fmi3GetContinuousStates", "continuousStates[]");
+    CHECK_NX(inst, nx, "fmi3GetContinuousStates");
+    for (i = 0; i < nx; i++) x[i] = me_state(inst, &tmp)->x[i];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nx) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi3GetNominalsOfContinuousStates");
+    CHECK_ARRAY(inst, nx, nominals, "fmi3GetNominalsOfContinuousStates", "nominals[]");
+    CHECK_NX(inst, nx, "fmi3GetNominalsOfContinuousStates");
+    for (i = 0; i < nx; i++) nominals[i] = 1.0; /* the model description's nominal (default) */
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_ANY, "fmi3GetNumberOfEventIndicators");
+    if (!n) FAIL(inst, "fmi3GetNumberOfEventIndicators: argument nEventIndicators is NULL");
+    *n = 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    CHECK_STATE(inst, ST_ANY, "fmi3GetNumberOfContinuousStates");
+    if (!n) FAIL(inst, "fmi3GetNumberOfContinuousStates: argument nContinuousStates is NULL");
+    *n = CC_ME_NX;
+    return fmi3OK;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Co-simulation                                                              */
+/* ------------------------------------------------------------------------ */
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    UNSUPPORTED("fmi3EnterStepMode", "no event mode in co-simulation: fmi3ExitInitializationMode enters step mode");
+}
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                    const fmi3Int32 order[], fmi3Float64 value[], size_t nValues) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    cc_values dout;
+    cc_report rep;
+    size_t i;
+    CHECK_STATE(inst, ST_STEP | ST_TERMINATED | ST_ERROR, "fmi3GetOutputDerivatives");
+    CHECK_TYPE(inst, 0, "fmi3GetOutputDerivatives");
+    CHECK_ARRAY(inst, nvr, vr, "fmi3GetOutputDerivatives", "valueReferences[]");
+    CHECK_ARRAY(inst, nvr, order, "fmi3GetOutputDerivatives", "orders[]");
+    CHECK_ARRAY(inst, nvr, value, "fmi3GetOutputDerivatives", "values[]");
+    if (nValues != nvr)
+        FAIL(inst, "fmi3GetOutputDerivatives: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
+    if (nvr == 0) return fmi3OK;
+    if (!inst->d.initialized)
+        FAIL(inst, "fmi3GetOutputDerivatives: not available before fmi3ExitInitializationMode");
+    rep.n_warnings = 0;
+    if (cc_slave_output_derivatives(&inst->field, &inst->d.c, &inst->d.ms, &inst->d.set, &dout, &rep))
+        FAIL(inst, "fmi3GetOutputDerivatives: %s", rep.error);
+    for (i = 0; i < nvr; i++) {
+        if (order[i] != 1)
+            FAIL(inst, "fmi3GetOutputDerivatives: order = %d for %s: only first-order derivatives are provided "
+                       "(maxOutputDerivativeOrder = 1)", (int)order[i], variable_name(vr[i]));
+        if (vr[i] == CC_VR_INPUT || !real_output_of(inst, vr[i], &dout, &value[i]))
+            FAIL(inst, "fmi3GetOutputDerivatives: value reference %u (%s) is not a Float64 output", (unsigned)vr[i],
+                 variable_name(vr[i]));
+        if (!isfinite(value[i]))
+            FAIL(inst, "fmi3GetOutputDerivatives: d%s/dt is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                 variable_name(vr[i]));
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
+    cc3_instance *inst = (cc3_instance *)instance;
+    cc3_data *d;
+    cc_report rep;
+    fmi3Status status;
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    char rt[40], rh[40], ru[40];
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK_STATE(inst, ST_STEP, "fmi3DoStep");
+    d = &inst->d;
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        FAIL(inst, "fmi3DoStep: an output argument (eventHandlingNeeded, terminateSimulation, earlyReturn, "
+                   "lastSuccessfulTime) is NULL");
+    *eventHandlingNeeded = fmi3False;
+    *terminateSimulation = fmi3False;
+    *earlyReturn = fmi3False;
+    *lastSuccessfulTime = d->time;
+#define REPRS() (repr(t, rt), repr(h, rh), repr(d->ms.u, ru))
+    if (!isfinite(t)) {
+        REPRS();
+        FAIL(inst, "fmi3DoStep: currentCommunicationPoint = %s s is not finite: step refused", rt);
+    }
+    if (!(isfinite(h) && h > 0.0)) {
+        REPRS();
+        FAIL(inst, "fmi3DoStep: communication step size %s s is invalid (must be finite and > 0): step refused", rh);
+    }
+    if (!isfinite(t + h)) {
+        REPRS();
+        FAIL(inst, "fmi3DoStep: the step of %s s from %s s ends beyond the floating-point range: step refused", rh,
+             rt);
+    }
+    if (fabs(t - d->time) > 1e-9 * (1.0 + fabs(d->time))) {
+        char re[40];
+        REPRS();
+        repr(d->time, re);
+        FAIL(inst, "fmi3DoStep: currentCommunicationPoint = %s s, expected %s s (the end of the last step): step "
+                   "refused", rt, re);
+    }
+    if (d->ms.dudt != 0.0 && !(isfinite(d->ms.dudt * h) && isfinite(d->ms.u + d->ms.dudt * h))) {
+        char rd[40], re[40];
+        REPRS();
+        repr(d->ms.dudt, rd);
+        repr(d->ms.u + d->ms.dudt * h, re);
+        FAIL(inst, "fmi3DoStep: the extrapolated " CC_INPUT_NOUN " " CC_INPUT_NAME " + der(" CC_INPUT_NAME ") h = %s "
+                   CC_INPUT_UNIT " + %s " CC_INPUT_UNIT "/s * %s s = %s " CC_INPUT_UNIT " at t + h is not finite: "
+                   "step refused (the state is unchanged)", ru, rd, rh, re);
+    }
+    rep.n_warnings = 0;
+    {
+        const int failed = cc_slave_step(&inst->field, &d->c, &d->ms, &d->set, t, h, &rep);
+        status = log_warnings(inst, &rep);
+        if (failed) FAIL(inst, "%s", rep.error);
+    }
+    d->time = t + h;
+    *lastSuccessfulTime = d->time;
+    mark_dirty(inst);
+    return status;
+#undef REPRS
+}
