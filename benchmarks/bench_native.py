@@ -1,4 +1,4 @@
-"""Cost of one co-simulation step of the native CartilageContact FMU.
+"""Cost of one co-simulation step of the native CartilageContact FMUs.
 
 ``python benchmarks/bench_native.py [--c-steps N] [--steps M] [--repeat R]``
 
@@ -12,7 +12,10 @@ Builds both FMUs (``build_all``) into a temporary folder, then, in one run:
   has the closed-form-only cost and the gait record);
 * microseconds per step through fmpy's ``FMU2Slave`` (set F, doStep, get the six
   Real outputs and ``valid``; the loop of ``bench_fmu_step.py``) for the native
-  and the pythonfmu FMU, alternating runs, best of R.
+  and the pythonfmu FMU, alternating runs, best of R;
+* the same two figures for the approach-driven FMUs (``CartilageContactApproachNative``,
+  ``CartilageContactApproach``): a slowly rising approach ``delta0`` set, ``F``, ``a``,
+  ``b``, ``p_max``, ``contact_area`` (and in fmpy ``stiffness``) and ``valid`` read.
 """
 
 from __future__ import annotations
@@ -22,10 +25,13 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 import zipfile
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
 
 ROOT = Path(__file__).resolve().parents[1]
 for _src in (ROOT / "model", ROOT / "fmu_src", ROOT / "benchmarks"):
@@ -37,33 +43,68 @@ from cartilage_contact_fmu.build import build_all  # noqa: E402
 from cartilage_contact_fmu.native_build import fmi_headers_dir, native_source_dir  # noqa: E402
 
 
-def c_host_ns_per_step(native_fmu: Path, workdir: Path, steps: int, repeat: int) -> float:
-    """Best ns/step of the C host's timing loop over ``repeat`` runs."""
-    folder = workdir / "native"
+def c_host_ns_per_step(native_fmu: Path, workdir: Path, args: list[str], repeat: int) -> float:
+    """Best ns/step of the C host's timing loop (``cc_host LIB GUID *args``) over ``repeat`` runs."""
+    folder = workdir / native_fmu.stem
     with zipfile.ZipFile(native_fmu) as zf:
         zf.extractall(folder)
         guid = re.search(r'guid="([^"]+)"', zf.read("modelDescription.xml").decode()).group(1)
-    library = next((folder / "binaries").glob("*/CartilageContactNative.*"))
+    library = next((folder / "binaries").glob(f"*/{native_fmu.stem}.*"))
     host = workdir / "cc_host"
-    subprocess.run(
-        [
-            "cc",
-            "-std=c99",
-            "-O2",
-            f"-I{fmi_headers_dir()}",
-            str(native_source_dir() / "host" / "cc_host.c"),
-            "-o",
-            str(host),
-            "-ldl",
-        ],
-        check=True,
-    )
+    if not host.exists():
+        subprocess.run(
+            [
+                "cc",
+                "-std=c99",
+                "-O2",
+                f"-I{fmi_headers_dir()}",
+                str(native_source_dir() / "host" / "cc_host.c"),
+                "-o",
+                str(host),
+                "-ldl",
+            ],
+            check=True,
+        )
     best = np.inf
     for _ in range(repeat):
-        out = subprocess.run([str(host), str(library), guid, "bench", str(steps)], capture_output=True, text=True)
+        out = subprocess.run([str(host), str(library), guid, *args], capture_output=True, text=True)
         if out.returncode != 0:
             raise RuntimeError(f"C host failed: {out.stderr}{out.stdout}")
         best = min(best, float(out.stdout.split()[0]))
+    return best
+
+
+def approach_steps(fmu: Path, approaches: list[float], repeat: int) -> float:
+    """Best time per step [s] through fmpy's FMU2Slave of an approach FMU: set delta0, doStep,
+    get F, a, b, p_max, contact_area, stiffness and valid."""
+    md = read_model_description(str(fmu))
+    folder = extract(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    in_vr = [vr["delta0"]]
+    real_vrs = [vr[n] for n in ("F", "a", "b", "p_max", "contact_area", "stiffness")]
+    bool_vrs = [vr["valid"]]
+    best = np.inf
+    for _ in range(repeat):
+        slave = FMU2Slave(
+            guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b"
+        )
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        set_real, do_step, get_real, get_boolean = slave.setReal, slave.doStep, slave.getReal, slave.getBoolean
+        t = 0.0
+        start = time.perf_counter()
+        for d in approaches:
+            set_real(in_vr, [d])
+            do_step(t, 1.0)
+            get_real(real_vrs)
+            get_boolean(bool_vrs)
+            t += 1.0
+        elapsed = time.perf_counter() - start
+        slave.terminate()
+        slave.freeInstance()
+        best = min(best, elapsed / len(approaches))
     return best
 
 
@@ -75,20 +116,30 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     t = np.arange(args.steps, dtype=float)
     loads = [float(F) for F in 1500.0 * np.minimum(t / 120.0, 1.0)]  # ramp, then held: a valid history
+    approaches = [float(d) for d in 1.5e-3 * np.minimum(t / 120.0, 1.0) + 1e-9 * t]  # rising: no unloading
     with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
         tmp = Path(tmp)
         fmus = build_all(tmp / "fmus")
-        ns = c_host_ns_per_step(fmus["native"], tmp, args.c_steps, args.repeat)
-        t_native = t_python = np.inf
+        ns = c_host_ns_per_step(fmus["native"], tmp, ["bench", str(args.c_steps)], args.repeat)
+        ns_approach = c_host_ns_per_step(
+            fmus["approach_native"], tmp, ["benchin", "0", "1e-3", "1e-9", str(args.c_steps)], args.repeat
+        )
+        t_native = t_python = t_anative = t_apython = np.inf
         for _ in range(args.repeat):  # alternate, so that both see the same machine load
             t_native = min(t_native, time_steps(fmus["native"], loads, 1))
             t_python = min(t_python, time_steps(fmus["python"], loads, 1))
+            t_anative = min(t_anative, approach_steps(fmus["approach_native"], approaches, 1))
+            t_apython = min(t_apython, approach_steps(fmus["approach_python"], approaches, 1))
     print(f"C host (dlopen, no Python), {args.c_steps} steps, best of {args.repeat}:")
     print(f"  native FMU           : {ns:8.1f} ns/step  (default mode, history_nodes 256)")
+    print(f"  approach native FMU  : {ns_approach:8.1f} ns/step  (default mode, history_nodes 256)")
     print(f"fmpy FMU2Slave, {args.steps} steps, best of {args.repeat} alternating runs:")
     print(f"  native FMU           : {t_native * 1e6:8.2f} us/step")
     print(f"  pythonfmu FMU        : {t_python * 1e6:8.2f} us/step")
     print(f"  ratio python/native  : {t_python / t_native:8.1f}")
+    print(f"  approach native FMU  : {t_anative * 1e6:8.2f} us/step")
+    print(f"  approach pythonfmu   : {t_apython * 1e6:8.2f} us/step")
+    print(f"  ratio python/native  : {t_apython / t_anative:8.1f}")
     return 0
 
 

@@ -9,6 +9,9 @@
  *   cc_host LIB GUID bad                   NaN load, invalid parameter, step <= 0, without
  *                                          debug logging: print statuses and log messages
  *   cc_host LIB GUID bench N               time N x (set F, doStep, get outputs); print ns/step
+ *   cc_host LIB GUID benchin VR X0 DX N    the same for any native FMU: input VR set to X0 + DX i at
+ *                                          step i, outputs VR + 1 .. VR + 5 read (value references
+ *                                          1..5 are the first five Real outputs of both interfaces)
  *   cc_host LIB GUID record FILE H NODES CFO [VR=VALUE ...]
  *                                          the loads of FILE (one a line) held over steps H with
  *                                          history_nodes = NODES, closed_form_only = CFO (0/1) and
@@ -146,6 +149,30 @@ int main(int argc, char **argv) {
             for (i = 0; i < n; i++) {
                 const double F = 1000.0 + 1e-3 * (double)i; /* a slowly rising load: valid throughout */
                 set_real(c, &vr_F, 1, &F);
+                if (do_step(c, t, h, fmi2True) != fmi2OK) return 8;
+                t += h;
+                get_real(c, out_vr, 5, v);
+                get_boolean(c, &vr_valid, 1, &valid);
+                sink += v[3] + (double)valid;
+            }
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            elapsed = (double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec);
+            printf("%.3f ns/step over %ld steps (checksum %.6g)\n", elapsed / (double)n, n, sink);
+        } else if (strcmp(mode, "benchin") == 0 && argc >= 8) {
+            const fmi2ValueReference out_vr[] = {1, 2, 3, 4, 5};
+            const fmi2ValueReference vr_in = (fmi2ValueReference)strtoul(argv[4], NULL, 10), vr_valid = VR_VALID;
+            const double x0 = atof(argv[5]), dx = atof(argv[6]);
+            const long n = atol(argv[7]);
+            const double h = 1e-3;
+            double v[5], sink = 0.0, t = 0.0, elapsed;
+            fmi2Boolean valid;
+            struct timespec t0, t1;
+            long i;
+            if (exit_init(c) != fmi2OK) return 6;
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            for (i = 0; i < n; i++) {
+                const double x = x0 + dx * (double)i; /* slowly rising: the zone never shrinks */
+                set_real(c, &vr_in, 1, &x);
                 if (do_step(c, t, h, fmi2True) != fmi2OK) return 8;
                 t += h;
                 get_real(c, out_vr, 5, v);
