@@ -59,7 +59,7 @@ def simulate(fmu_path: Path, load, stop: float, dt: float) -> list[dict]:
     rows = []
     n_steps = round(stop / dt)
     for n in range(n_steps + 1):
-        t = n * dt
+        t = float(f"{n * dt:.12g}")  # the time as written (0.3, not 0.30000000000000004)
         F = load(t)
         fmu.setReal([vr["F"]], [F])
         values = fmu.getReal([vr[name] for name in OUTPUTS])
