@@ -467,3 +467,17 @@ def test_output_derivatives_against_the_python_law(native, history, d0, rate):
         want = (getattr(after, n) - getattr(before, n)) / eps
         scale = max(abs(want), abs(getattr(before, n)) * law.const.chi)  # stiffness is constant while unloading
         assert abs(got[n] - want) <= (1e-3 if unloading else 1e-6) * scale, (n, got[n], want)
+
+
+def test_build_is_reproducible_and_shares_the_layer_and_the_law(native, fmus, tmp_path):
+    """Byte-identical when built again; the FMI layer and the law are the same files in both native
+    FMUs (one copy of the law), the model file differs."""
+    from cartilage_contact_fmu.interface import APPROACH
+    from cartilage_contact_fmu.native_build import build_native_fmu
+
+    assert build_native_fmu(tmp_path, APPROACH).read_bytes() == native.read_bytes()
+    with zipfile.ZipFile(native) as za, zipfile.ZipFile(fmus["native"]) as zf:
+        for name in ("cc_fmi2.c", "cc_slave.h", "cc_model.c", "cc_field.c", "cc_gauss.h"):
+            assert za.read(f"sources/{name}") == zf.read(f"sources/{name}"), name
+        assert za.read("sources/cc_interface.h") != zf.read("sources/cc_interface.h")
+        assert "sources/cc_approach.c" in za.namelist() and "sources/cc_force.c" not in za.namelist()

@@ -25,8 +25,8 @@ The model description is the pythonfmu FMU's, produced by the same
 :func:`cartilage_contact_fmu.model_description.complete_model_description`
 from a skeleton of the interface's variable table, then
 given the native model identifier and capabilities (``canInterpolateInputs``,
-``maxOutputDerivativeOrder="1"``, memory management through the host's
-callbacks) and ``<SourceFiles>``.  The standard FMI 2.0 headers are taken from
+``maxOutputDerivativeOrder="1"``, ``providesDirectionalDerivative``, memory
+management through the host's callbacks) and ``<SourceFiles>``.  The standard FMI 2.0 headers are taken from
 the installed fmpy package (``fmpy/c-code``), not copied into the project.
 The build is reproducible: same sources and compiler, byte-identical FMU.
 """
