@@ -72,6 +72,11 @@ ERROR_CASES = [
     (["sweep", *BASE, "--at", "1", "--vary", "both.h=0:1e-3:3", "--csv", "o.csv"], 2, "body1.h = 0.0"),
     (["simulate", *BASE, "--stop", "1", "--dt", "2", "--csv", "o.csv"], 2, "--dt = 2.0 must not exceed --stop = 1.0"),
     (["build", "--outdir", "p.csv"], 2, "is a file"),
+    (
+        ["solve", *BASE, "--stop", "1", "--dt", "1", "--grid", "16", "--gap", "junk.npz", "--csv", "o.csv"],
+        2,
+        "not an .npz",
+    ),
 ]
 
 
@@ -79,6 +84,7 @@ ERROR_CASES = [
 def test_error_paths_give_a_message_and_a_status_not_a_traceback(cli, tmp_path, args, status, needle):
     _write(tmp_path / "empty.csv", "")
     _write(tmp_path / "header.csv", "x1,x2,phi\n")
+    _write(tmp_path / "junk.npz", "not a zip file\n")
     _write(tmp_path / "p.csv", "")
     _write(tmp_path / "neg.csv", "time,F\n0,0\n# a comment line\n1,-5\n")
     _write(tmp_path / "triple.csv", "time,F\n0,0\n1,5\n1,6\n1,7\n")

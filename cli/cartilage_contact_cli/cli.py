@@ -435,9 +435,16 @@ def _grid_intervals(text: str) -> int:
 
 
 def _gap_file_has_rows(spec: str) -> None:
-    """Refuse a CSV height grid with no header or no data line before the reader sees it."""
+    """Refuse a CSV height grid with no header or no data line, or an ``.npz`` that is no
+    zip archive, before the reader sees it."""
+    import zipfile  # noqa: PLC0415
+
     path = Path(spec)
-    if not path.is_file() or path.suffix.lower() == ".npz":
+    if not path.is_file():
+        return
+    if path.suffix.lower() == ".npz":
+        if not zipfile.is_zipfile(path):
+            raise InputError(f"--gap {spec}: not an .npz archive (numpy.savez of the arrays x1, x2, phi)")
         return
     try:
         text = path.read_text(encoding="utf-8")
@@ -724,6 +731,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--values", action="store_true", help="also print each preset's parameter values")
     p.set_defaults(func=cmd_presets)
+
+    from .batch import add_parsers  # noqa: PLC0415 (batch and sensitivity: Dask, Parquet, SALib)
+
+    add_parsers(sub)
     return parser
 
 
