@@ -481,3 +481,43 @@ def test_build_is_reproducible_and_shares_the_layer_and_the_law(native, fmus, tm
             assert za.read(f"sources/{name}") == zf.read(f"sources/{name}"), name
         assert za.read("sources/cc_interface.h") != zf.read("sources/cc_interface.h")
         assert "sources/cc_approach.c" in za.namelist() and "sources/cc_force.c" not in za.namelist()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_parameters_and_approach_histories_agree_with_the_python_law(native, seed):
+    """Seeded random parameter sets (concave and flat surfaces, k = 0, psi != 0) and approach
+    histories (held samples and ramps through input derivatives, rising, falling, separating):
+    the native FMU and ApproachHistory, 1e-9 at every communication point."""
+    from test_native_agreement import random_parameters
+
+    rng = np.random.default_rng(900 + seed)
+    params = random_parameters(rng)
+    params["history_nodes"] = int(rng.choice([32, 64, 256]))
+    params["closed_form_only"] = bool(seed % 3 == 2)
+    const = ContactParameters.from_fmi(
+        {k: v for k, v in params.items() if k not in ("closed_form_only", "history_nodes")}
+    ).derived()
+    d_ref = const.delta_coef * (1000.0 / const.C) ** (1.0 / 3.0)  # the approach of 1000 N, eqs. 2.3Ph, 2.7Phb
+    history = []
+    for _ in range(30):
+        h = float(np.exp(rng.uniform(math.log(0.05), math.log(500.0))))
+        d0 = float(d_ref * rng.uniform(-0.1, 1.6))
+        rate = float(rng.choice([0.0, 0.0, 1.0, -1.0]) * rng.uniform(0.0, 1.0) * d_ref / h)
+        history.append((d0, rate or None, h))
+    want = _python_reference(params, history)
+    fmu = Approach(native, params)
+    got = []
+    try:
+        for d0, rate, h in history:
+            fmu.set(d0, rate)
+            got.append(fmu.outputs())
+            fmu.step(h)
+            got.append(fmu.outputs())
+    finally:
+        fmu.free()
+    for n in ("F", "a", "b", "p_max", "contact_area", "stiffness"):
+        assert_allclose(
+            [g[n] for g in got], [getattr(w, n) for w in want], rtol=1e-9, atol=0.0, err_msg=f"seed {seed}: {n}"
+        )
+    assert [g["unloading"] for g in got] == [w.unloading for w in want]
+    assert [g["valid"] for g in got] == [w.valid for w in want]
