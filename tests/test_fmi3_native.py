@@ -384,3 +384,46 @@ def test_cs_equals_fmi2_native_through_unloading(fmi3, fmus):
     assert r3["unloading"].any()
     for name in names:
         np.testing.assert_array_equal(r3[name], r2[name], err_msg=f"FMI 3.0 against FMI 2.0: {name}")
+
+
+@pytest.mark.parametrize("kind", ["cs", "me"])
+def test_directional_derivatives_approach(kind, fmi3):
+    """Approach interface: Y = C (delta0/c)^3 (eqs. 2.3Ph, 2.7Phb), F = Y - chi F_int, p_max =
+    p0 - chi J, a = sqrt(delta0/c): the partial derivatives in closed form."""
+    inst = Instance(fmi3["approach"], kind)
+    try:
+        fmu, vr = inst.fmu, inst.vr
+        c = constants(parameters(inst.md))
+        chi, cc = c["chi"], (1.0 / c["R1"] + c["s"] ** 2 / c["R2"]) / 8.0
+        fmu.enterInitializationMode(startTime=0.0)
+        inst.set(delta0=3e-4)
+        fmu.exitInitializationMode()
+        d = 4e-4
+        if kind == "cs":
+            fmu.doStep(0.0, 600.0)
+            inst.set(delta0=d)
+            knowns = ["delta0"]
+        else:
+            fmu.updateDiscreteStates()
+            fmu.enterContinuousTimeMode()
+            fmu.setContinuousStates(np.ctypeslib.as_ctypes(np.array([1.0e3, 1.0e8])), 2)
+            inst.set(delta0=d)
+            knowns = ["delta0", "F_int", "J"]
+        Y = c["C"] * (d / cc) ** 3
+        st = state(Y, c)
+        rows = {  # d/d delta0, d/dF_int, d/dJ
+            "F": (3 * Y / d, -chi, 0.0),
+            "a": (st["a"] / (2 * d), 0.0, 0.0),
+            "contact_area": (st["contact_area"] / d, 0.0, 0.0),
+            "p_max": (2 * st["p0"] / d, 0.0, -chi),
+            "stiffness": (6 * Y / d**2, 0.0, 0.0),
+            "der(F_int)": (3 * Y / d, -chi, 0.0),
+            "der(J)": (2 * st["p0"] / d, 0.0, -chi),
+        }
+        unknowns = [u for u in rows if kind == "me" or not u.startswith("der(")]
+        for j, k in enumerate(knowns):
+            got = fmu.getDirectionalDerivative([vr[u] for u in unknowns], [vr[k]], [1.0])
+            want = [rows[u][j] for u in unknowns]
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-300, err_msg=f"{kind}: d/d{k} of {unknowns}")
+    finally:
+        inst.close()
