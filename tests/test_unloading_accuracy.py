@@ -101,7 +101,7 @@ def test_fmu_matches_2d_reference(fmu, fmu_kind, case):
 
 @pytest.mark.parametrize("case", CASES)
 def test_fmus_agree(fmus, case):
-    runs = {kind: fmu_run(str(path), case) for kind, path in fmus.items()}
+    runs = {kind: fmu_run(str(fmus[kind]), case) for kind in ("python", "native")}  # the load FMUs
     python, native = runs["python"], runs["native"]
     for side in ("start", "end"):
         for key in (*OUTPUTS, "theta"):
