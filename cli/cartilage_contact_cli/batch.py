@@ -98,8 +98,10 @@ def ensure_study_fmu(kind: str, fmu_dir: Path | None = None, log: Callable[[str]
         if kind not in built:
             raise InputError(f"this checkout builds no {kind} FMU (build_all gave: {', '.join(built)})")
         folder.mkdir(exist_ok=True)
-        for fmu in built.values():
-            os.replace(fmu, folder / Path(fmu).name)
+        for fmu in built.values():  # the FMI 3.0 FMUs keep their fmi3/ folder (the same file names)
+            dest = folder / Path(fmu).relative_to(tmp)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(fmu, dest)
     return path
 
 
@@ -499,7 +501,7 @@ STATUS_COLUMNS = ("status", "error", "warnings", "elapsed_s", "worker")
 def results_table(study: Study, runs: list[Run], stored: dict[str, dict]):
     """The results table (pyarrow): one row per run, in study order."""
     import pyarrow as pa  # noqa: PLC0415
-    from cartilage_contact import FMI_PARAMETER_NAMES, ContactParameters  # noqa: PLC0415
+    from cartilage_contact import FMI_PARAMETER_NAMES  # noqa: PLC0415
 
     cols: dict[str, list] = {name: [] for name in ID_COLUMNS}
     param_names = [*FMI_PARAMETER_NAMES, "history_nodes", "closed_form_only", "stop_when_invalid"]
@@ -509,7 +511,6 @@ def results_table(study: Study, runs: list[Run], stored: dict[str, dict]):
         cols[m.name] = []
     for name in STATUS_COLUMNS:
         cols[name] = []
-    derived_cache: dict[tuple, tuple[float, float, float]] = {}
     for run in runs:
         row = stored.get(run.run_id)
         for name, value in zip(
@@ -518,14 +519,7 @@ def results_table(study: Study, runs: list[Run], stored: dict[str, dict]):
             cols[name].append(value)
         for name in param_names:
             cols[name].append(run.values[name])
-        key = tuple(run.values[n] for n in FMI_PARAMETER_NAMES)
-        if key not in derived_cache:
-            if run.error is None:
-                d = ContactParameters.from_fmi(dict(zip(FMI_PARAMETER_NAMES, key, strict=True))).derived()
-                derived_cache[key] = (d.s, d.chi, d.m)
-            else:
-                derived_cache[key] = (math.nan, math.nan, math.nan)
-        for name, value in zip(("s", "chi", "m"), derived_cache[key], strict=True):
+        for name, value in zip(("s", "chi", "m"), run.derived, strict=True):
             cols[name].append(value)
         for m in study.metrics:
             value = row.get(f"metric.{m.name}") if row else None
@@ -568,9 +562,9 @@ def write_csv(table, path: Path) -> None:
             fh.write(",".join(map(text, row)) + "\n")
 
 
-def write_results(study: Study, outcome: BatchOutcome, out: Path) -> dict[str, Path]:
+def write_results(study: Study, outcome: BatchOutcome, out: Path):
     """``results.parquet``, ``results.csv``, ``series.parquet`` (if asked) and
-    ``manifest.json`` in ``out``."""
+    ``manifest.json`` in ``out``; returns ``(paths, table)``."""
     table = results_table(study, outcome.runs, outcome.stored)
     paths = {"parquet": out / "results.parquet", "csv": out / "results.csv"}
     _write_parquet(table, paths["parquet"])
@@ -596,7 +590,7 @@ def write_results(study: Study, outcome: BatchOutcome, out: Path) -> dict[str, P
     with atomic_output(out / "manifest.json") as fh:
         json.dump(manifest, fh, indent=2)
         fh.write("\n")
-    return paths
+    return paths, table
 
 
 def default_out(study_path: Path, suffix: str) -> Path:
@@ -643,7 +637,7 @@ def cmd_batch(args) -> int:
     if args.dry_run:
         return _dry_run(study)
     outcome = run_study(study, options)
-    paths = write_results(study, outcome, options.out)
+    paths, _ = write_results(study, outcome, options.out)
     print(summary(outcome, "batch"))
     failed = [
         (r, outcome.stored.get(r.run_id)) for r in outcome.runs if r.error or outcome.stored[r.run_id]["status"] != "ok"

@@ -117,7 +117,6 @@ def cmd_sensitivity(args) -> int:
     from .batch import (  # noqa: PLC0415
         _write_parquet,
         options_from_args,
-        results_table,
         run_study,
         summary,
         write_csv,
@@ -145,9 +144,8 @@ def cmd_sensitivity(args) -> int:
         file=sys.stderr,
     )
     outcome = run_study(study, options, sets=sets)
-    write_results(study, outcome, options.out)
+    _, table = write_results(study, outcome, options.out)
     print(summary(outcome, "sensitivity"))
-    table = results_table(study, outcome.runs, outcome.stored)
     status = table["status"].to_pylist()
     bad = [i for i, s in enumerate(status) if s != "ok"]
     if bad:

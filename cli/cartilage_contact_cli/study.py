@@ -222,18 +222,18 @@ def _flatten_names(ctx: _Ctx, path: tuple, table: dict, valid: tuple[str, ...]) 
     (bare dotted TOML keys nest; a name of ``valid`` is a leaf, whatever its value)."""
     out: dict[str, tuple[object, tuple]] = {}
 
-    def walk(prefix: str, sub: dict, keypath: tuple) -> None:
+    def walk(prefix: str, sub: dict) -> None:
         for key, value in sub.items():
             name = f"{prefix}.{key}" if prefix else str(key)
-            kp = (*keypath, key)
+            kp = (*path, name)  # the locator joins keys with '.': "body1.h" finds body1.h = and "body1.h" =
             if name in valid:
                 out[name] = (value, kp)
             elif isinstance(value, dict) and any(v.startswith(name + ".") for v in valid):
-                walk(name, value, kp)
+                walk(name, value)
             else:
                 raise ctx.error(kp, f"unknown name {name!r}{closest(name, valid)}; valid names: {', '.join(valid)}")
 
-    walk("", table, path)
+    walk("", table)
     return out
 
 
@@ -767,6 +767,7 @@ class Run:
     record: str  # digest of the record
     run_id: str
     error: str | None = None  # a parameter set the model refuses: recorded, not run
+    derived: tuple[float, float, float] = (math.nan, math.nan, math.nan)  # s, chi, m
 
 
 @dataclass
@@ -857,7 +858,7 @@ class Study:
                     else:
                         for target in ALIASES.get(name, (name,)):
                             values[target] = value
-                error = _check_values(values)
+                error, derived = _check_values(values)
                 if error is None and not (math.isfinite(scale) and scale > 0.0):
                     error = f"load.scale = {number(scale)} must be finite and > 0"
                 full = _start_values(values)
@@ -865,7 +866,9 @@ class Study:
                     spec = {**common, "parameters": full, "load_scale": scale, "record": rec.digest}
                     text = json.dumps(spec, sort_keys=True)
                     run_id = hashlib.sha256(text.encode()).hexdigest()[:24]
-                    runs.append(Run(len(runs), case.name, rec.name, sample, full, scale, rec.digest, run_id, error))
+                    runs.append(
+                        Run(len(runs), case.name, rec.name, sample, full, scale, rec.digest, run_id, error, derived)
+                    )
         return runs
 
 
@@ -878,14 +881,15 @@ def _start_values(values: dict[str, object]) -> dict[str, object]:
     return {k: (float(v) if k in FMI_PARAMETER_NAMES else v) for k, v in full.items()}
 
 
-def _check_values(values: dict[str, object]) -> str | None:
-    """``None`` for a parameter set the model accepts, else the rule it breaks."""
+def _check_values(values: dict[str, object]) -> tuple[str | None, tuple[float, float, float]]:
+    """``(None, (s, chi, m))`` for a parameter set the model accepts, else the rule it
+    breaks (and NaN)."""
     reals = {k: float(v) for k, v in values.items() if k in FMI_PARAMETER_NAMES}
     try:
-        ContactParameters.from_fmi(reals).derived()
+        d = ContactParameters.from_fmi(reals).derived()
     except ParameterError as exc:
-        return f"{exc.name} = {number(exc.value)}: {exc.rule}"
-    return None
+        return f"{exc.name} = {number(exc.value)}: {exc.rule}", (math.nan, math.nan, math.nan)
+    return None, (float(d.s), float(d.chi), float(d.m))
 
 
 STUDY_KEYS = ("study", "cases", "grid", "sample", "loads", "metrics", "series", "sensitivity")
