@@ -1,7 +1,8 @@
 """Build the CartilageContact FMU(s): ``python build_fmu.py [--outdir DIR]``.
 
 Writes ``DIR/CartilageContact.fmu`` (default ``dist/``) and any other FMU
-:func:`cartilage_contact_fmu.build.build_all` knows, and prints their paths.
+:func:`cartilage_contact_fmu.build.build_all` knows, and prints their paths.  A build
+that fails (no C compiler on PATH, say) prints the reason and exits with status 2.
 """
 
 from __future__ import annotations
@@ -23,7 +24,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--outdir", default="dist", type=Path, help="output folder (default: dist/)")
     args = parser.parse_args(argv)
-    for kind, path in build_all(args.outdir).items():
+    try:
+        built = build_all(args.outdir)
+    except (RuntimeError, OSError) as exc:  # no C compiler, compiler errors, unwritable folder
+        print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 2
+    for kind, path in built.items():
         print(f"{kind}: {path}")
     return 0
 

@@ -6,6 +6,7 @@ must be in its output."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -65,3 +66,20 @@ def test_data_folders_are_declared_packages(built):
     # setuptools ships undeclared data sub-folders only with a deprecation warning (to be dropped)
     _, stderr = built
     assert "as data is deprecated" not in stderr, stderr
+
+
+def test_build_fmu_script_without_a_c_compiler_says_so(tmp_path):
+    """``python build_fmu.py`` without a C compiler on PATH: a message naming the compiler and
+    exit status 2, no traceback (issue 12, item 2)."""
+    root = Path(__file__).resolve().parent.parent
+    env = dict(os.environ, PATH=str(tmp_path / "nothing"))
+    env.pop("CC", None)
+    r = subprocess.run(
+        [sys.executable, str(root / "build_fmu.py"), "--outdir", str(tmp_path / "out")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr and "C compiler" in r.stderr, r.stderr
