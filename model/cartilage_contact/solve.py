@@ -1,37 +1,29 @@
-"""Command ``python -m cartilage_contact.solve``: run the numerical thin-layer solver
-(:mod:`cartilage_contact.numerical_solver`) through a load history and write a CSV.
+"""Running the numerical thin-layer solver through a load history: the engine of
+``cartilage-contact solve``.
 
-    python -m cartilage_contact.solve --params default --load step:1000 --stop 2000 \\
-        --dt 10 --grid 128 --csv out.csv
+:func:`simulate` (the physics: :mod:`cartilage_contact.numerical_solver` through
+the time nodes of a load history, the grid enlarged when the contact reaches
+its border), and the readers the command line uses: :func:`read_parameters`
+(``default`` or a TOML/JSON file keyed by the FMI parameter names; the FMU's
+mode switches ``stop_when_invalid``, ``closed_form_only``, ``history_nodes``
+accepted and ignored), :func:`parse_load` (``step:F0``, ``ramp:F1:T1``,
+``csv:FILE``) and :func:`read_gap` (a height grid, ``.npz`` with ``x1``, ``x2``,
+``phi`` [m] or a CSV ``x1,x2,phi``); bad input raises :class:`InputError`
+naming it.  :class:`NodeProgress` is a progress bar over the time nodes
+(tqdm, imported when used).
 
-``--params``: ``default`` or a TOML/JSON file keyed by the FMI parameter names
-(``body1.h = 2e-3`` or a ``[body1]`` table; SI units; the FMU's mode switches
-``stop_when_invalid``, ``closed_form_only``, ``history_nodes`` are accepted and
-ignored).  ``--load``: ``step:F0``, ``ramp:F1:T1`` (``F1 t/T1`` up to
-``T1``, then held) or ``csv:FILE`` (columns ``time,F``; linear in between, the last
-value held).  ``--gap FILE`` replaces the paraboloid gap of the parameters by a
-height grid: ``.npz`` with arrays ``x1``, ``x2``, ``phi`` [m], or a CSV with columns
-``x1,x2,phi`` covering a tensor grid; the solver grid is the largest rectangle
-centred on the origin inside it.  Output columns:
-``time,F,delta0,a,b,theta,p_max,contact_area,load_error`` (SI units; ``a``, ``b``,
-``theta`` of the ellipse fitted to the contact region).
-
-A progress bar over the time nodes appears on stderr once a run has taken more
-than a second (``--no-progress``: none); a run whose contact reaches the border of
-the grid starts again on a larger one, and so does the bar.
-
-Bad input: a message naming the problem on stderr, exit status 2.  The physics
-lives in :func:`simulate`; everything else here is argument and file handling.
+The former module entry ``python -m cartilage_contact.solve`` is retired (one
+command line: ``cartilage-contact solve``, same options); run as a module it
+says so and exits with status 2.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,11 +38,10 @@ from .numerical_solver import (
     grid_for_parameters,
     paraboloid_gap,
 )
-from .parameters import ContactParameters, ParameterError
+from .parameters import ContactParameters
 
-__all__ = ["simulate", "main", "InputError", "CSV_COLUMNS", "NodeProgress"]
+__all__ = ["simulate", "InputError", "NodeProgress", "RETIRED"]
 
-CSV_COLUMNS = ("time", "F", "delta0", "a", "b", "theta", "p_max", "contact_area", "load_error")
 #: Keys of a parameter file that set the FMU's modes, not the model: accepted, unused here.
 FMU_ONLY_KEYS = ("stop_when_invalid", "closed_form_only", "history_nodes")
 
@@ -301,73 +292,12 @@ def read_gap(spec: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 # ----------------------------------------------------------------------------- command
 
-
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m cartilage_contact.solve", description=__doc__.splitlines()[0])
-    ap.add_argument("--params", required=True, help="'default' or a TOML/JSON file keyed by FMI names")
-    ap.add_argument("--load", required=True, help="step:F0 | ramp:F1:T1 | csv:FILE (columns time,F)")
-    ap.add_argument("--stop", required=True, help="end time [s]")
-    ap.add_argument("--dt", required=True, help="time step [s]")
-    ap.add_argument("--grid", required=True, help="grid intervals along the longer side (>= 8)")
-    ap.add_argument("--gap", help="height grid of the gap (.npz with x1, x2, phi, or CSV x1,x2,phi)")
-    ap.add_argument("--csv", required=True, help="output CSV file ('-' = stdout)")
-    ap.add_argument("--no-progress", action="store_true", help="no progress bar over the time steps")
-    return ap
-
-
-def write_csv(results: Sequence[StepResult], out) -> None:
-    """Write the rows ``CSV_COLUMNS`` (SI units)."""
-    w = csv.writer(out, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
-    for r in results:
-        g = r.geometry
-        w.writerow([repr(float(v)) for v in (r.time, r.F, r.delta0, g.a, g.b, g.theta, r.p_max, g.area, r.load_error)])
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (0 ok, 2 bad input, 1 solver failure)."""
-    args = _parser().parse_args(argv)
-    try:
-        params = read_parameters(args.params)
-        load = parse_load(args.load)
-        stop = _number(args.stop, "--stop")
-        dt = _number(args.dt, "--dt")
-        if stop <= 0.0:
-            raise InputError(f"--stop = {args.stop!r} must be > 0")
-        if dt <= 0.0:
-            raise InputError(f"--dt = {args.dt!r} must be > 0")
-        if stop / dt > 1e6:
-            raise InputError(f"--stop/--dt = {stop / dt:g} time steps: more than 1e6")
-        try:
-            n = int(args.grid)
-        except ValueError:
-            raise InputError(f"--grid = {args.grid!r} is not an integer") from None
-        if not 8 <= n <= 4096:
-            raise InputError(f"--grid = {n} must be between 8 and 4096")
-        gap = read_gap(args.gap) if args.gap else None
-        bar = None if args.no_progress else NodeProgress.create()
-        try:
-            results, _ = simulate(params, load, stop, dt, n, gap, progress=bar)
-        finally:
-            if bar is not None:
-                bar.close()
-    except (InputError, ParameterError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (SolverError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    if args.csv == "-":
-        write_csv(results, sys.stdout)
-    else:
-        try:
-            with open(args.csv, "w", newline="", encoding="utf-8") as fh:
-                write_csv(results, fh)
-        except OSError as exc:
-            print(f"error: --csv {args.csv!r}: {exc.strerror}", file=sys.stderr)
-            return 2
-    return 0
-
+#: Message of the retired module entry ``python -m cartilage_contact.solve``.
+RETIRED = (
+    "python -m cartilage_contact.solve is retired: use `cartilage-contact solve` (the same options, plus "
+    "presets, --set NAME=VALUE and --plot; `cartilage-contact solve --help`)"
+)
 
 if __name__ == "__main__":
-    sys.exit(main())
+    print(f"error: {RETIRED}", file=sys.stderr)
+    sys.exit(2)
