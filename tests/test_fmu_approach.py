@@ -17,41 +17,16 @@ from fmpy.validation import validate_fmu
 from fmu_reference import PARAMETER_SETS, approach_reference, constants, parameters_from_md
 from fmu_runner import unpacked
 from numpy.testing import assert_allclose
+from test_fmu_validation import EXPECTED as FORCE_EXPECTED
 
 FAST = {"body1.k": 2e-13, "body2.k": 2e-13}  # chi ~ 0.2 1/s: creep within seconds
 
+#: The approach table: the load FMUs' table (test_fmu_validation.EXPECTED, written from the README)
+#: with the input and the first output swapped, and one more output.
 EXPECTED = {
-    # name: (causality, variability, type, unit); the force table with input and first output swapped
     "delta0": ("input", "continuous", "Real", "m"),
     "F": ("output", "continuous", "Real", "N"),
-    "a": ("output", "continuous", "Real", "m"),
-    "b": ("output", "continuous", "Real", "m"),
-    "p_max": ("output", "continuous", "Real", "Pa"),
-    "contact_area": ("output", "continuous", "Real", "m2"),
-    "valid": ("output", "discrete", "Boolean", None),
-    "F_int": ("local", "continuous", "Real", "N.s"),
-    "body1.R1": ("parameter", "fixed", "Real", "m"),
-    "body1.R2": ("parameter", "fixed", "Real", "m"),
-    "body2.R1": ("parameter", "fixed", "Real", "m"),
-    "body2.R2": ("parameter", "fixed", "Real", "m"),
-    "body1.h": ("parameter", "fixed", "Real", "m"),
-    "body2.h": ("parameter", "fixed", "Real", "m"),
-    "body1.mu_s": ("parameter", "fixed", "Real", "Pa"),
-    "body2.mu_s": ("parameter", "fixed", "Real", "Pa"),
-    "body1.k": ("parameter", "fixed", "Real", "m4/(N.s)"),
-    "body2.k": ("parameter", "fixed", "Real", "m4/(N.s)"),
-    "stop_when_invalid": ("parameter", "fixed", "Boolean", None),
-    "R1": ("calculatedParameter", "fixed", "Real", "m"),
-    "R2": ("calculatedParameter", "fixed", "Real", "m"),
-    "s": ("calculatedParameter", "fixed", "Real", "1"),
-    "chi": ("calculatedParameter", "fixed", "Real", "1/s"),
-    "m": ("calculatedParameter", "fixed", "Real", "Pa/m3"),
-    "psi": ("parameter", "fixed", "Real", "rad"),
-    "theta": ("output", "discrete", "Real", "rad"),
-    "closed_form_only": ("parameter", "fixed", "Boolean", None),
-    "unloading": ("output", "discrete", "Boolean", None),
-    "history_nodes": ("parameter", "fixed", "Integer", None),
-    "strain": ("output", "continuous", "Real", "1"),
+    **{k: v for k, v in FORCE_EXPECTED.items() if k not in ("F", "delta0")},
     "stiffness": ("output", "continuous", "Real", "N/m"),
 }
 
@@ -97,13 +72,19 @@ def test_model_description(approach_fmu):
     assert validate_fmu(str(approach_fmu)) == []
     md = read_model_description(str(approach_fmu))
     assert md.modelName == "CartilageContactApproach"
-    got = {v.name: (v.causality, v.variability, v.type, v.unit) for v in md.modelVariables}
+    table = md.modelVariables[: len(EXPECTED)]  # after it, the Model Exchange variables (native)
+    got = {v.name: (v.causality, v.variability, v.type, v.unit) for v in table}
     assert got == EXPECTED
-    assert [v.valueReference for v in md.modelVariables] == list(range(len(EXPECTED)))
+    assert [v.valueReference for v in md.modelVariables] == list(range(len(md.modelVariables)))
+    me = md.modelExchange is not None
+    assert [v.name for v in md.modelVariables[len(EXPECTED) :]] == (["J", "der(F_int)", "der(J)"] if me else [])
     by_name = {v.name: v for v in md.modelVariables}
+    # direct feedthrough of delta0; in Model Exchange F = Y - chi F_int, p_max = p0 - chi J
+    states = {"F": ["F_int"], "p_max": ["J"]} if me else {}
     for unknown in md.outputs:
-        expected = [] if unknown.variable.name == "theta" else [by_name["delta0"]]
-        assert unknown.dependencies == expected, unknown.variable.name
+        name = unknown.variable.name
+        expected = [] if name == "theta" else [by_name[n] for n in ["delta0", *states.get(name, [])]]
+        assert unknown.dependencies == expected, name
 
 
 @pytest.mark.parametrize("set_name", ["s<1", "s>1"])

@@ -43,18 +43,16 @@ from .approach_law import APPROACH_RTOL, ApproachLaw, ApproachOutputs, ApproachS
 from .history_field import (
     DEFAULT_NODES,
     EXPLICIT_CHI_H,
-    MAX_CHI_DT,
+    MAX_SUBSTEPS,
     ApproachSolution,
     FieldState,
-    HistoryField,
+    field_for_mode,
     peak_pressure,
+    sub_steps,
 )
 from .parameters import DerivedConstants
 
 __all__ = ["ApproachHistory", "ApproachHistoryState", "MAX_SUBSTEPS"]
-
-#: Largest number of trapezoidal sub-steps in one step (as in load control).
-MAX_SUBSTEPS = 5000
 
 
 class ApproachHistoryState(NamedTuple):
@@ -122,15 +120,11 @@ class ApproachHistory:
     ):
         self.const = const
         self.closed_form_only = bool(closed_form_only)
-        runs_field = not self.closed_form_only and const.chi > 0.0
-        field = HistoryField(const, nodes)  # checks nodes whatever the mode
-        self.field = field if runs_field else None
+        self.field = field_for_mode(
+            const, self.closed_form_only, nodes, None if state is None else state.field, state is not None
+        )
         if state is None:
-            state = ApproachHistoryState(ApproachState(time=time), field.empty() if runs_field else None)
-        elif (state.field is None) == runs_field:
-            raise ValueError("state does not match the mode (history field present/absent)")
-        elif runs_field and state.field.I.shape != (nodes,):
-            raise ValueError(f"state has {state.field.I.size} radial nodes, the FMU {nodes}")
+            state = ApproachHistoryState(ApproachState(time=time), None if self.field is None else self.field.empty())
         self.closed = ApproachLaw(const, state.closed)
         self.state = state
         self._applied: tuple[float, ApproachSolution] | None = None
@@ -202,10 +196,6 @@ class ApproachHistory:
         self._applied = None
         return self.state
 
-    def _sub_steps(self, h: float) -> tuple[int, float]:
-        n_sub = min(MAX_SUBSTEPS, max(1, math.ceil(self.const.chi * h / MAX_CHI_DT)))
-        return n_sub, h / n_sub
-
     def _advance_loading(self, delta0: float, rate: float, h: float) -> FieldState:
         """The field over a step with the approach at its largest value throughout:
         ``K P`` the loading solution of ``Y(delta0(tau))``, ``I`` per node by the
@@ -215,7 +205,7 @@ class ApproachHistory:
         dr, I, P = self.state.field  # noqa: E741
         dr, I, P, KP = field.loading(dr, I, P, KF_from_approach(delta0, self.const))  # noqa: E741
         P = np.maximum(KP - chi * I, 0.0)
-        n_sub, dt = self._sub_steps(h)
+        n_sub, dt = sub_steps(self.const.chi, h)
         for k in range(1, n_sub + 1):
             d_k = delta0 + rate * (h if k == n_sub else k * dt)
             dr, I, P, KP = field.loading(dr, I, P, KF_from_approach(d_k, self.const))  # noqa: E741
@@ -246,7 +236,7 @@ class ApproachHistory:
         if rate == 0.0 and self.const.chi * h <= EXPLICIT_CHI_H:
             new = st._replace(field=FieldState(dr, I + h * P, P), field_delta0=-1.0)
             return new, F_int + h * F
-        n_sub, dt = self._sub_steps(h)
+        n_sub, dt = sub_steps(self.const.chi, h)
         d_k, F_k, stiffness = delta0, F, 0.0
         for k in range(1, n_sub + 1):
             d_k = delta0 + rate * (h if k == n_sub else k * dt)

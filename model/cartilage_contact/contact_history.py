@@ -46,21 +46,18 @@ import numpy as np
 from .history_field import (
     DEFAULT_NODES,
     EXPLICIT_CHI_H,
-    MAX_CHI_DT,
+    MAX_SUBSTEPS,
     FieldError,
     FieldSolution,
     FieldState,
-    HistoryField,
+    field_for_mode,
     peak_pressure,
+    sub_steps,
 )
 from .load_history import VALIDITY_RTOL, ContactOutputs, HistoryState, LoadHistory
 from .parameters import DerivedConstants
 
 __all__ = ["ContactHistory", "ContactState", "FieldError", "MAX_SUBSTEPS"]
-
-#: Largest number of trapezoidal sub-steps in one step (``chi h`` up to
-#: ``MAX_SUBSTEPS * MAX_CHI_DT`` keeps the sub-step bound).
-MAX_SUBSTEPS = 5000
 
 
 class ContactState(NamedTuple):
@@ -125,15 +122,11 @@ class ContactHistory:
     ):
         self.const = const
         self.closed_form_only = bool(closed_form_only)
-        runs_field = not self.closed_form_only and const.chi > 0.0
-        field = HistoryField(const, nodes)  # checks nodes whatever the mode
-        self.field = field if runs_field else None
+        self.field = field_for_mode(
+            const, self.closed_form_only, nodes, None if state is None else state.field, state is not None
+        )
         if state is None:
-            state = ContactState(HistoryState(time=time), self.field.empty() if runs_field else None)
-        elif (state.field is None) == runs_field:
-            raise ValueError("state does not match the mode (history field present/absent)")
-        elif runs_field and state.field.I.shape != (nodes,):
-            raise ValueError(f"state has {state.field.I.size} radial nodes, the FMU {nodes}")
+            state = ContactState(HistoryState(time=time), None if self.field is None else self.field.empty())
         self.closed = LoadHistory(const, state.closed)
         self.state = state
         self._applied: tuple[float, FieldSolution] | None = None
@@ -217,8 +210,7 @@ class ContactHistory:
         load0 = F0 if F0 > 0.0 else 0.0
         dr, I, P, KP = field.loading(dr, I, P, load0 + chi * F_int)  # noqa: E741
         P = np.maximum(KP - chi * I, 0.0)
-        n_sub = min(MAX_SUBSTEPS, max(1, math.ceil(chi * h / MAX_CHI_DT)))
-        dt = h / n_sub
+        n_sub, dt = sub_steps(chi, h)
         KF = load0 + chi * F_int
         for k in range(1, n_sub + 1):
             tau = h if k == n_sub else k * dt
@@ -253,8 +245,7 @@ class ContactHistory:
             if load0 == 0.0:
                 return FieldState(dr, I, P), 0.0, 0.0
             return FieldState(dr, I + h * P, P), -1.0, delta0
-        n_sub = min(MAX_SUBSTEPS, max(1, math.ceil(self.const.chi * h / MAX_CHI_DT)))
-        dt = h / n_sub
+        n_sub, dt = sub_steps(self.const.chi, h)
         load = load0
         for k in range(1, n_sub + 1):
             F_k = F0 + dFdt * (h if k == n_sub else k * dt)

@@ -74,6 +74,9 @@ __all__ = [
     "MIN_NODES",
     "ApproachSolution",
     "FieldError",
+    "MAX_SUBSTEPS",
+    "field_for_mode",
+    "sub_steps",
     "FieldState",
     "FieldSolution",
     "HistoryField",
@@ -95,6 +98,36 @@ COARSEN_MARGIN = 4
 MAX_ITERATIONS = 100  # plus 2 per node: a large jump moves the boundary ~1.5 nodes an iteration
 #: Relative tolerance of the active-set updates (as the 2-D solver).
 _SET_RTOL = 1e-13
+
+
+#: Largest number of trapezoidal sub-steps in one step (``chi h`` up to
+#: ``MAX_SUBSTEPS * MAX_CHI_DT`` keeps the sub-step bound).
+MAX_SUBSTEPS = 5000
+
+
+def sub_steps(chi: float, h: float) -> tuple[int, float]:
+    """Trapezoidal sub-steps of a step of ``h`` [s] at consolidation rate ``chi``
+    [1/s]: their number, ``ceil(chi h / MAX_CHI_DT)`` within 1 to
+    :data:`MAX_SUBSTEPS`, and their length [s]."""
+    n = min(MAX_SUBSTEPS, max(1, math.ceil(chi * h / MAX_CHI_DT)))
+    return n, h / n
+
+
+def field_for_mode(
+    const: DerivedConstants, closed_form_only: bool, nodes: int, state_field: FieldState | None, has_state: bool
+) -> HistoryField | None:
+    """The history field an integrator runs (None with ``closed_form_only`` or
+    ``chi = 0``), ``nodes`` checked whatever the mode; a given state's field
+    (``has_state``) must match the mode and the number of nodes, else
+    :class:`ValueError`."""
+    field = HistoryField(const, nodes)
+    runs_field = not closed_form_only and const.chi > 0.0
+    if has_state:
+        if (state_field is None) == runs_field:
+            raise ValueError("state does not match the mode (history field present/absent)")
+        if runs_field and state_field.I.shape != (nodes,):
+            raise ValueError(f"state has {state_field.I.size} radial nodes, the FMU {nodes}")
+    return field if runs_field else None
 
 
 class FieldError(RuntimeError):
