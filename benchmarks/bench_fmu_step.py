@@ -72,14 +72,22 @@ def build_empty_fmu(outdir: Path) -> Path:
         sys.path[:] = saved
 
 
-def time_steps(fmu: Path, loads: np.ndarray, repeat: int, booleans: dict[str, bool] | None = None) -> float:
-    """Best time per step [s] over ``repeat`` runs of ``len(loads)`` steps, with the
-    Boolean parameters ``booleans`` set."""
+def time_steps(
+    fmu: Path,
+    loads: np.ndarray,
+    repeat: int,
+    booleans: dict[str, bool] | None = None,
+    input_name: str = "F",
+    outputs: tuple[str, ...] = REAL_OUTPUTS,
+) -> float:
+    """Best time per step [s] over ``repeat`` runs of ``len(loads)`` steps (set the input
+    ``input_name``, doStep, get the Real ``outputs`` and ``valid``), with the Boolean
+    parameters ``booleans`` set."""
     md = read_model_description(str(fmu))
     folder = extract(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    F_vr = [vr["F"]]
-    real_vrs = [vr[n] for n in REAL_OUTPUTS]
+    F_vr = [vr[input_name]]
+    real_vrs = [vr[n] for n in outputs]
     bool_vrs = [vr["valid"]]
     best = np.inf
     for _ in range(repeat):

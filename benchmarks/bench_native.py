@@ -25,13 +25,10 @@ import re
 import subprocess
 import sys
 import tempfile
-import time
 import zipfile
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
 ROOT = Path(__file__).resolve().parents[1]
 for _src in (ROOT / "model", ROOT / "fmu_src", ROOT / "benchmarks"):
@@ -77,35 +74,8 @@ def c_host_ns_per_step(native_fmu: Path, workdir: Path, args: list[str], repeat:
 def approach_steps(fmu: Path, approaches: list[float], repeat: int) -> float:
     """Best time per step [s] through fmpy's FMU2Slave of an approach FMU: set delta0, doStep,
     get F, a, b, p_max, contact_area, stiffness and valid."""
-    md = read_model_description(str(fmu))
-    folder = extract(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    in_vr = [vr["delta0"]]
-    real_vrs = [vr[n] for n in ("F", "a", "b", "p_max", "contact_area", "stiffness")]
-    bool_vrs = [vr["valid"]]
-    best = np.inf
-    for _ in range(repeat):
-        slave = FMU2Slave(
-            guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b"
-        )
-        slave.instantiate()
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
-        set_real, do_step, get_real, get_boolean = slave.setReal, slave.doStep, slave.getReal, slave.getBoolean
-        t = 0.0
-        start = time.perf_counter()
-        for d in approaches:
-            set_real(in_vr, [d])
-            do_step(t, 1.0)
-            get_real(real_vrs)
-            get_boolean(bool_vrs)
-            t += 1.0
-        elapsed = time.perf_counter() - start
-        slave.terminate()
-        slave.freeInstance()
-        best = min(best, elapsed / len(approaches))
-    return best
+    outputs = ("F", "a", "b", "p_max", "contact_area", "stiffness")
+    return time_steps(fmu, np.asarray(approaches), repeat, input_name="delta0", outputs=outputs)
 
 
 def main(argv: list[str] | None = None) -> int:
