@@ -257,7 +257,7 @@ params = "knee_lateral"
 shape = "gait"
 body_weight = 735.75
 period = 1.1
-duration = 22
+duration = 11
 
 [metrics]
 peak = { output = "p_max", stat = "max" }

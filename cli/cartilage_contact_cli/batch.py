@@ -118,7 +118,7 @@ class ResultStore:
         self.pending: list[dict] = []
         self.pending_series: list[dict] = []
         self.seq = 0
-        self.last_flush = _time.monotonic()
+        self.last_flush = -math.inf  # the first completed run is written at once
         self.written = 0
 
     def load(self) -> dict[str, dict]:
@@ -413,7 +413,7 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
     try:
         from distributed import Client, as_completed  # noqa: PLC0415
 
-        from .batch_worker import FMUPlugin, run_task  # noqa: PLC0415
+        from .batch_worker import FMUPlugin, run_chunk  # noqa: PLC0415
     except ImportError:
         raise InputError(
             "Dask is not installed: pip install 'cartilage-contact[batch]' (or run with --serial)"
@@ -442,28 +442,35 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
         client.register_plugin(plugin, name=plugin.name)
         scattered = {key: client.scatter(rec, broadcast=True, hash=False) for key, rec in records.items()}
         session = store.session
-        for run in todo:
+        chunks = _chunks(todo, records, study.fmu, nworkers)
+        for i, chunk in enumerate(chunks):
             futures.append(
                 client.submit(
-                    run_task,
+                    run_chunk,
                     digest,
-                    scattered[run.record],
-                    _payload(run, study),
-                    key=f"cartilage-contact-run-{run.run_id}-{session}",
+                    scattered[chunk[0].record],
+                    [_payload(run, study) for run in chunk],
+                    key=f"cartilage-contact-{session}-{i}",
                     pure=False,
                 )
             )
-        pending = {f.key: run for f, run in zip(futures, todo, strict=True)}
+        pending = {f.key: chunk for f, chunk in zip(futures, chunks, strict=True)}
         try:
-            for future in as_completed(futures):
-                run = pending.pop(future.key)
-                store.add(_future_result(future, run))
-                bar.update()
+            for future, results in as_completed(futures, with_results=True, raise_errors=False):
+                chunk = pending.pop(future.key)
+                for result in _chunk_results(results, chunk):
+                    store.add(result)
+                bar.update(len(chunk))
         except BaseException:
             # keep what finished meanwhile, drop the rest
             for future in futures:
                 if future.key in pending and future.status == "finished":
-                    store.add(_future_result(future, pending.pop(future.key)))
+                    try:
+                        results = future.result(timeout=5)
+                    except BaseException:  # noqa: BLE001 (stopping: what cannot be had is dropped)
+                        continue
+                    for result in _chunk_results(results, pending.pop(future.key)):
+                        store.add(result)
             client.cancel([f for f in futures if f.key in pending], force=True)
             raise
     finally:
@@ -475,18 +482,40 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
     return where
 
 
-def _future_result(future, run: Run) -> dict:
-    try:
-        return future.result()
-    except Exception as exc:  # noqa: BLE001 (a worker died, a lost task: recorded as failed)
-        return {
+#: Communication steps a Dask task holds at least, by FMU (a fraction of a second of work).
+CHUNK_STEPS = {"native": 20_000, "python": 1_000}
+
+
+def _chunks(todo: list[Run], records: dict, fmu: str, nworkers: int) -> list[list[Run]]:
+    """The runs in tasks: runs of one record together, each task about
+    :data:`CHUNK_STEPS` steps, and at least four tasks per worker (load balance)."""
+    by_record: dict[str, list[Run]] = {}
+    for run in todo:
+        by_record.setdefault(run.record, []).append(run)
+    most = max(1, math.ceil(len(todo) / (4 * max(nworkers, 1))))
+    chunks = []
+    for key, runs in by_record.items():
+        size = max(1, min(most, math.ceil(CHUNK_STEPS[fmu] / len(records[key][0]))))
+        chunks.extend(runs[i : i + size] for i in range(0, len(runs), size))
+    return chunks
+
+
+def _chunk_results(results, chunk: list[Run]) -> list[dict]:
+    """The rows of a task, or failed rows when the task itself failed (a worker died)."""
+    if isinstance(results, list) and len(results) == len(chunk):
+        return results
+    why = f"{type(results).__name__}: {results}" if isinstance(results, BaseException) else repr(results)
+    return [
+        {
             "run_id": run.run_id,
             "status": "failed",
-            "error": f"the task failed on the cluster: {type(exc).__name__}: {exc}",
+            "error": f"the task failed on the cluster: {why}",
             "metrics": {},
             "elapsed_s": math.nan,
             "worker": "",
         }
+        for run in chunk
+    ]
 
 
 # ----------------------------------------------------------------------------- results

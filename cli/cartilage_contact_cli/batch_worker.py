@@ -25,7 +25,16 @@ try:  # a Dask worker plugin when Dask is there; --serial needs no Dask
 except ImportError:  # pragma: no cover
     _PluginBase = object
 
-__all__ = ["FMUPlugin", "RunFailed", "register_fmu", "run_task", "metric_value", "free_runners", "digest_of"]
+__all__ = [
+    "FMUPlugin",
+    "RunFailed",
+    "register_fmu",
+    "run_task",
+    "run_chunk",
+    "metric_value",
+    "free_runners",
+    "digest_of",
+]
 
 
 def digest_of(data: bytes) -> str:
@@ -329,3 +338,9 @@ def run_task(digest: str, record: tuple[np.ndarray, np.ndarray], payload: dict) 
         result.update(status="failed", error=f"{type(exc).__name__}: {exc}")
     result["elapsed_s"] = _time.perf_counter() - t0
     return result
+
+
+def run_chunk(digest: str, record: tuple[np.ndarray, np.ndarray], payloads: list[dict]) -> list[dict]:
+    """Several runs of one record in one Dask task (:func:`run_task` each): short runs
+    would otherwise spend more time in the scheduler than in the FMU."""
+    return [run_task(digest, record, payload) for payload in payloads]
