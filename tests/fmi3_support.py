@@ -186,7 +186,7 @@ def me_run(path, history, times, rtol: float = 1e-10, parameters_=None, booleans
             while fmu.updateDiscreteStates()[0]:
                 pass
         else:
-            while fmu.newDiscreteStates().newDiscreteStatesNeeded:
+            while fmu.newDiscreteStates()[0]:
                 pass
         fmu.enterContinuousTimeMode()
 

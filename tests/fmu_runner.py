@@ -60,6 +60,9 @@ class KindDifferences:
     #: in initialization mode with invalid parameters, the outputs and calculated parameters
     #: read as 0 (``False``) or are refused with an error naming the parameter (``True``)
     derived_refused_while_invalid: bool
+    #: Model Exchange declared too (the pythonfmu FMU is co-simulation only): the variables after
+    #: the interface table (cartilage_contact_fmu.model_exchange), the state J and the derivatives
+    model_exchange_variables: tuple[str, ...] = ()
 
 
 DIFFERENCES: dict[str, KindDifferences] = {
@@ -82,6 +85,7 @@ DIFFERENCES: dict[str, KindDifferences] = {
         error_state=True,
         get_before_initialization=False,
         derived_refused_while_invalid=True,
+        model_exchange_variables=("J", "der(F_int)", "der(J)"),
     ),
 }
 

@@ -30,7 +30,7 @@ def _files(folder: Path) -> dict[str, str]:
 
 def test_committed_files_are_up_to_date(tmp_path):
     folders = write_files(tmp_path)
-    assert set(folders) == {"python", "native"}
+    assert set(folders) == set(MODELS)
     for kind, folder in folders.items():
         committed = COMMITTED / MODELS[kind].folder
         assert committed.is_dir(), f"crosscheck/{MODELS[kind].folder} is missing"
@@ -63,14 +63,15 @@ def test_reference_is_the_closed_form(fmus):
     assert ref["delta0"].max() / (p["body1.h"] + p["body2.h"]) < 0.2
 
 
-@pytest.mark.parametrize("kind", list(MODELS))
+@pytest.mark.parametrize("kind", [k for k, m in MODELS.items() if m.fmi_type == "cs"])
 def test_fmpy_reproduces_the_reference(kind, tmp_path, fmus):
+    """Co-simulation folders (FMI 2.0 and 3.0); Model Exchange: tests/test_crosscheck_me.py."""
     m = MODELS[kind]
-    folder = write_files(tmp_path, fmus={kind: fmus[kind]})[kind]
+    folder = write_files(tmp_path, fmus={m.kind: fmus[m.kind]})[kind]
     assert validate_test_fmu(str(folder)) == []
     md = read_model_description(str(folder / f"{m.model}.fmu"))
     assert md.coSimulation.modelIdentifier == m.model
-    if kind == "native":
+    if kind != "python":
         assert md.version == m.tool_version, f"the native FMU says version {md.version}, its folder {m.tool_version}"
     opts = read_ref_opt_file(str(folder / f"{m.model}_ref.opt"))
     ref = read_csv(str(folder / f"{m.model}_ref.csv"))

@@ -152,9 +152,10 @@ def test_declared_capability_and_dependencies(fmus):
     md = read_model_description(str(fmus["native"]))
     assert md.coSimulation.providesDirectionalDerivative
     deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
-    # every output with a non-zero derivative depends on the input; theta on parameters only
+    # every output with a non-zero derivative depends on the input (and, for Model Exchange, on the
+    # states: K F = F + chi F_int, p_max = p0 - chi J); theta on parameters only
     for name in FORCE_OUTPUTS[:-1]:
-        assert deps[name] == ["F"], (name, deps[name])
+        assert deps[name] == ["F", "F_int"] + (["J"] if name == "p_max" else []), (name, deps[name])
     assert deps["theta"] == []
 
 
@@ -232,6 +233,8 @@ def test_approach_fmu_declares_directional_derivatives(fmus):
     md = read_model_description(str(fmus["approach_native"]))
     assert md.coSimulation.providesDirectionalDerivative
     deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
+    # Model Exchange: F = Y(delta0) - chi F_int, p_max = p0 - chi J
+    states = {"F": ["F_int"], "p_max": ["J"]}
     for name in APPROACH_OUTPUTS[:-1]:
-        assert deps[name] == ["delta0"], (name, deps[name])
+        assert deps[name] == ["delta0"] + states.get(name, []), (name, deps[name])
     assert deps["theta"] == []

@@ -153,9 +153,15 @@ def test_cs_input_derivative_is_a_continuous_ramp(fmi3, steps):
 # -- Model Exchange ---------------------------------------------------------------------------------
 
 
+def me_fmu(standard: str, kind: str, fmi3, fmus) -> str:
+    """The FMI 3.0 FMU, or the FMI 2.0 native one (Model Exchange in both)."""
+    return fmi3[kind] if standard == "3.0" else str(fmus["native" if kind == "force" else "approach_native"])
+
+
+@pytest.mark.parametrize("standard", ["3.0", "2.0"])
 @pytest.mark.parametrize("kind", INTERFACES)
-def test_me_cvode_continuous_input(kind, fmi3):
-    path = fmi3[kind]
+def test_me_cvode_continuous_input(kind, standard, fmi3, fmus):
+    path = me_fmu(standard, kind, fmi3, fmus)
     p = parameters(fmpy.read_model_description(path))
     source = INTERFACES[kind].input_name
     t = np.arange(0.0, 2401.0, 100.0)
@@ -204,10 +210,11 @@ def test_me_simulate_fmu_held_loads(fmi3):
         np.testing.assert_allclose(res[key], want, rtol=ME_BOUND, atol=0.0, err_msg=f"simulate_fmu ME {key}")
 
 
-def test_me_unloading_is_the_closed_form_flagged(fmi3):
+@pytest.mark.parametrize("standard", ["3.0", "2.0"])
+def test_me_unloading_is_the_closed_form_flagged(standard, fmi3, fmus):
     """Load up then down: below the largest K F the ME outputs are the closed form continued, with
     unloading true and valid false (the history field is a co-simulation feature), one warning."""
-    path = fmi3["force"]
+    path = me_fmu(standard, "force", fmi3, fmus)
     p = parameters(fmpy.read_model_description(path))
     hist = ((0.0, 0.0), (100.0, 8.0), (200.0, 8.0), (300.0, 2.0), (1200.0, 2.0))
     t = np.arange(0.0, 1201.0, 50.0)
@@ -224,12 +231,18 @@ def test_me_unloading_is_the_closed_form_flagged(fmi3):
     assert got["log"].count("valid = false from now on") == 1, got["log"]
 
 
-def test_me_stop_when_invalid_raises(fmi3):
+@pytest.mark.parametrize("standard", ["3.0", "2.0"])
+def test_me_stop_when_invalid_raises(standard, fmi3, fmus):
     hist = ((0.0, 0.0), (100.0, 8.0), (300.0, 2.0), (600.0, 2.0))
     with pytest.raises(FMICallException) as info:
-        me_run(fmi3["force"], hist, np.arange(0.0, 601.0, 50.0), booleans={"stop_when_invalid": True})
+        me_run(
+            me_fmu(standard, "force", fmi3, fmus),
+            hist,
+            np.arange(0.0, 601.0, 50.0),
+            booleans={"stop_when_invalid": True},
+        )
     log = info.value.fmu_log
-    assert "fmi3CompletedIntegratorStep" in str(info.value), str(info.value)
+    assert f"fmi{standard[0]}CompletedIntegratorStep" in str(info.value), str(info.value)
     assert "K F is below its largest value so far" in log and "stop_when_invalid = true: simulation stopped" in log, log
 
 

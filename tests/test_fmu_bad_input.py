@@ -267,6 +267,8 @@ def test_getters_during_initialization_never_nan(instance, fmu_kind):
     assert all(math.isfinite(float(v)) for v in during.values()), during
     assert during["body2.h"] == -1.0 and during["F"] == 500.0 and during["body1.h"] == before["body1.h"]
     derived = {v.name for v in instance.md.modelVariables if v.causality in ("output", "calculatedParameter")}
+    # Model Exchange (native): the state derivatives are computed from the parameters too
+    derived |= {n for n in DIFFERENCES[fmu_kind].model_exchange_variables if n.startswith("der(")}
     if DIFFERENCES[fmu_kind].derived_refused_while_invalid:
         assert refused == dict.fromkeys(derived, ERROR), refused
         errors = instance.messages_with(ERROR)

@@ -64,14 +64,17 @@ def test_validate_fmu_reports_nothing(fmu):
     assert validate_fmu(str(fmu)) == []
 
 
-def test_interface_names_order_and_units(fmu):
+def test_interface_names_order_and_units(fmu, fmu_kind):
     md = read_model_description(str(fmu))
     assert md.fmiVersion == "2.0" and md.modelName == "CartilageContact"
     assert md.variableNamingConvention == "structured"
-    got = {v.name: (v.causality, v.variability, v.type, v.unit) for v in md.modelVariables}
+    table = md.modelVariables[: len(EXPECTED)]  # after it, the Model Exchange variables (native)
+    got = {v.name: (v.causality, v.variability, v.type, v.unit) for v in table}
     assert got == EXPECTED
-    assert [v.valueReference for v in md.modelVariables] == list(range(len(EXPECTED)))
-    assert [v.name for v in md.modelVariables] == list(EXPECTED)
+    assert [v.valueReference for v in md.modelVariables] == list(range(len(md.modelVariables)))
+    assert [v.name for v in table] == list(EXPECTED)
+    extra = [v.name for v in md.modelVariables[len(EXPECTED) :]]
+    assert extra == list(DIFFERENCES[fmu_kind].model_exchange_variables)
     for v in md.modelVariables:
         assert v.description, f"{v.name} has no description"
         if v.type == "Real":
@@ -91,17 +94,23 @@ def test_unit_definitions(fmu):
             assert getattr(base, key) == exponents.get(key, 0), f"unit {name}: exponent of {key}"
 
 
-def test_dependencies_declared(fmu):
+def test_dependencies_declared(fmu, fmu_kind):
     md = read_model_description(str(fmu))
     by_name = {v.name: v for v in md.modelVariables}
+    me = bool(DIFFERENCES[fmu_kind].model_exchange_variables)
     F = by_name["F"]
     outputs = {u.variable.name: u for u in md.outputs}
     assert set(outputs) == {"delta0", "a", "b", "p_max", "contact_area", "valid", "theta", "unloading", "strain"}
     for name, unknown in outputs.items():
-        expected = [] if name == "theta" else [F]  # direct feedthrough of F; theta only from parameters
+        # direct feedthrough of F; theta only from parameters; in Model Exchange also the states:
+        # K F = F + chi F_int for the zone, p_max = p0 - chi J (eqs. 8.6, 8.13)
+        expected = [] if name == "theta" else [F]
+        if me and name != "theta":
+            expected += [by_name["F_int"]] + ([by_name["J"]] if name == "p_max" else [])
         assert unknown.dependencies == expected, name
     initial = {u.variable.name for u in md.initialUnknowns}
-    assert initial == set(outputs) | {"R1", "R2", "s", "chi", "m"}
+    states = {"F_int", "J", "der(F_int)", "der(J)"} if me else set()
+    assert initial == set(outputs) | {"R1", "R2", "s", "chi", "m"} | states
 
 
 def test_cosimulation_flags_and_default_experiment(fmu, fmu_kind):

@@ -76,8 +76,12 @@ def test_validate_fmu_is_clean_and_the_interface_is_the_pythonfmu_fmus(fmus, nat
             for v in m.modelVariables
         ]
 
-    assert table(md) == table(py)
-    assert [(u.variable.name, [d.name for d in u.dependencies]) for u in md.outputs] == [
+    n = len(py.modelVariables)
+    assert table(md)[:n] == table(py)
+    # Model Exchange: the state J and the derivatives after the table, the outputs' dependencies
+    # on the input as the pythonfmu FMU's (and, in ME, on the states)
+    assert [v.name for v in md.modelVariables[n:]] == ["J", "der(F_int)", "der(J)"]
+    assert [(u.variable.name, [d.name for d in u.dependencies if d.name == "delta0"]) for u in md.outputs] == [
         (u.variable.name, [d.name for d in u.dependencies]) for u in py.outputs
     ]
     assert md.buildConfigurations[0].sourceFileSets[0].sourceFiles == [
@@ -85,6 +89,7 @@ def test_validate_fmu_is_clean_and_the_interface_is_the_pythonfmu_fmus(fmus, nat
         "cc_approach.c",
         "cc_model.c",
         "cc_field.c",
+        "cc_me.c",
     ]
 
 

@@ -38,8 +38,12 @@ def test_same_interface_as_the_pythonfmu_fmu(fmus):
             for v in md.modelVariables
         ]
 
-    assert table(native) == table(python)
-    assert [(u.variable.name, [d.name for d in u.dependencies]) for u in native.outputs] == [
+    n = len(python.modelVariables)
+    assert table(native)[:n] == table(python)
+    # Model Exchange (native only): the state J and the derivatives after the table
+    assert [v.name for v in native.modelVariables[n:]] == ["J", "der(F_int)", "der(J)"]
+    assert native.modelExchange.modelIdentifier == "CartilageContactNative"
+    assert [(u.variable.name, [d.name for d in u.dependencies if d.name == "F"]) for u in native.outputs] == [
         (u.variable.name, [d.name for d in u.dependencies]) for u in python.outputs
     ]
     assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == [
@@ -47,6 +51,7 @@ def test_same_interface_as_the_pythonfmu_fmu(fmus):
         "cc_force.c",
         "cc_model.c",
         "cc_field.c",
+        "cc_me.c",
     ]
 
 

@@ -3,14 +3,17 @@
 ``python -m cartilage_contact_cli.crosscheck [--outdir crosscheck] [--with-fmu]`` writes,
 in the layout of the modelica/fmi-cross-check repository
 (``fmus/<FMI version>/<type>/<platform>/<tool>/<tool version>/<model>/``), one folder per
-FMU of :data:`MODELS`::
+FMU and interface type of :data:`MODELS` (FMI 3.0 under its platform tuple ``x86_64-linux``)::
 
     crosscheck/fmus/2.0/cs/linux64/pythonfmu/0.7.0/CartilageContact/
     crosscheck/fmus/2.0/cs/linux64/CartilageContact/0.1.0/CartilageContactNative/
+    crosscheck/fmus/2.0/me/linux64/CartilageContact/0.1.0/CartilageContactNative/
+    crosscheck/fmus/3.0/cs/x86_64-linux/CartilageContact/0.1.0/CartilageContactNative/
+    crosscheck/fmus/3.0/me/x86_64-linux/CartilageContact/0.1.0/CartilageContactNative/
         <model>_in.csv    input F(t) [N]: time,F
         <model>_ref.csv   reference outputs: time,delta0,a,b,p_max,contact_area,valid
         <model>_ref.opt   StartTime, StopTime, StepSize, RelTol
-        <model>_cc.sh     the FMI Compliance Checker command for this folder (native FMU)
+        <model>_cc.sh     the FMI Compliance Checker command for this folder (native FMI 2.0 FMU)
         README.md
         <model>.fmu       (with --with-fmu: the FMU built from this checkout)
 
@@ -21,7 +24,10 @@ convention (fmpy, FMI Compliance Checker): at each communication point the input
 interpolated linearly in ``_in.csv`` and set, ``doStep`` holds it over the step, and the
 outputs are recorded after ``doStep``, before the next input is set.  The values come from
 the vectorised held-load closed form of :mod:`.closed_form_grid` (not from an FMU), so an
-importer that reproduces them has run the FMU correctly.
+importer that reproduces them has run the FMU correctly.  For Model Exchange the input is the
+continuous linear interpolation of ``_in.csv`` (the samples are the kinks) and the reference is
+the exact closed form of that load at the output points (``LoadHistory.step_linear`` of the
+model package), which an integrator reproduces to its tolerance.
 """
 
 from __future__ import annotations
@@ -30,13 +36,14 @@ import argparse
 import functools
 import shlex
 import shutil
+import tempfile
 import textwrap
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
-from cartilage_contact import DEFAULT_PARAMETERS
+from cartilage_contact import DEFAULT_PARAMETERS, LoadHistory
 from cartilage_contact_fmu.interface import MODEL_NAME, NATIVE_MODEL_NAME
 
 from .closed_form_grid import grid_constants, held_history
@@ -65,7 +72,8 @@ OUTPUTS = ("delta0", "a", "b", "p_max", "contact_area", "valid")
 
 @dataclass(frozen=True)
 class CrossCheckModel:
-    """One exported FMU: its folder ``fmus/2.0/cs/linux64/<tool>/<tool_version>/<model>``."""
+    """One exported FMU and interface type: its folder
+    ``fmus/<fmi_version>/<fmi_type>/<platform>/<tool>/<tool_version>/<model>``."""
 
     kind: str  # key of cartilage_contact_fmu.build.build_all
     model: str  # FMU file stem = folder name
@@ -73,10 +81,16 @@ class CrossCheckModel:
     tool_version: str
     host: str  # what it needs to run (README)
     compliance_checker: bool  # the FMI Compliance Checker can load it
+    fmi_version: str = "2.0"
+    fmi_type: str = "cs"  # "cs" or "me"
+
+    @property
+    def platform(self) -> str:
+        return "linux64" if self.fmi_version == "2.0" else "x86_64-linux"
 
     @property
     def folder(self) -> Path:
-        return Path("fmus", "2.0", "cs", "linux64", self.tool, self.tool_version, self.model)
+        return Path("fmus", self.fmi_version, self.fmi_type, self.platform, self.tool, self.tool_version, self.model)
 
 
 MODELS: dict[str, CrossCheckModel] = {
@@ -97,22 +111,77 @@ MODELS: dict[str, CrossCheckModel] = {
         "any FMI 2.0 co-simulation host: a linux64 binary of C99 code (libm only), with its sources",
         True,
     ),
+    "native_me": CrossCheckModel(
+        "native",
+        NATIVE_MODEL_NAME,
+        "CartilageContact",
+        version("cartilage-contact"),
+        "any FMI 2.0 Model Exchange host: a linux64 binary of C99 code (libm only), with its sources",
+        True,
+        fmi_type="me",
+    ),
+    "fmi3_native": CrossCheckModel(
+        "fmi3_native",
+        NATIVE_MODEL_NAME,
+        "CartilageContact",
+        version("cartilage-contact"),
+        "any FMI 3.0 co-simulation host: an x86_64-linux binary of C99 code (libm only), with its sources",
+        False,
+        fmi_version="3.0",
+    ),
+    "fmi3_native_me": CrossCheckModel(
+        "fmi3_native",
+        NATIVE_MODEL_NAME,
+        "CartilageContact",
+        version("cartilage-contact"),
+        "any FMI 3.0 Model Exchange host: an x86_64-linux binary of C99 code (libm only), with its sources",
+        False,
+        fmi_version="3.0",
+        fmi_type="me",
+    ),
 }
 #: Folder of the pythonfmu FMU (kept for existing callers).
 MODEL_DIR = MODELS["python"].folder
 
 
-def reference() -> dict[str, np.ndarray]:
-    """Reference outputs at the communication points (see module docstring)."""
-    return {name: column.copy() for name, column in _reference().items()}
+def reference(fmi_type: str = "cs") -> dict[str, np.ndarray]:
+    """Reference outputs at the communication points (see module docstring): the held input
+    (``"cs"``) or the continuous linear one (``"me"``)."""
+    table = _reference() if fmi_type == "cs" else _reference_continuous()
+    return {name: column.copy() for name, column in table.items()}
+
+
+def _times() -> np.ndarray:
+    n = round((OPTIONS["StopTime"] - OPTIONS["StartTime"]) / OPTIONS["StepSize"])
+    return OPTIONS["StartTime"] + OPTIONS["StepSize"] * np.arange(n + 1)
+
+
+@functools.cache
+def _reference_continuous() -> dict[str, np.ndarray]:
+    """The load linear between the samples of INPUT (each a communication point), integrated
+    exactly step by step (``LoadHistory.step_linear``), the outputs at every point."""
+    times = _times()
+    t_in = [p[0] for p in INPUT]
+    F_in = [p[1] for p in INPUT]
+    history = LoadHistory(DEFAULT_PARAMETERS.derived())
+    cols = {name: np.zeros(times.size) for name in ("time", *OUTPUTS)}
+    cols["time"] = times
+    for i, t in enumerate(times):
+        F = float(np.interp(t, t_in, F_in))
+        if i > 0:
+            F0 = float(np.interp(times[i - 1], t_in, F_in))
+            history.step_linear(F0, (F - F0) / (t - times[i - 1]), float(t - times[i - 1]))
+        out = history.outputs(F)
+        for name in OUTPUTS:
+            cols[name][i] = float(getattr(out, name))
+    return cols
 
 
 @functools.cache
 def _reference() -> dict[str, np.ndarray]:
     t_in = np.array([p[0] for p in INPUT])
     F_in = np.array([p[1] for p in INPUT])
-    n = round((OPTIONS["StopTime"] - OPTIONS["StartTime"]) / OPTIONS["StepSize"])
-    times = OPTIONS["StartTime"] + OPTIONS["StepSize"] * np.arange(n + 1)
+    times = _times()
     held = np.interp(times, t_in, F_in)  # the value set at each communication point
     p = DEFAULT_PARAMETERS
     const = grid_constants({f: np.array([getattr(p, f)]) for f in p.__dataclass_fields__})
@@ -137,14 +206,15 @@ def _reference() -> dict[str, np.ndarray]:
     return cols
 
 
-def checker_arguments(model: str, checker: str = "fmuCheck.linux64") -> list[str]:
+def checker_arguments(model: str, checker: str = "fmuCheck.linux64", fmi_type: str = "cs") -> list[str]:
     """The FMI Compliance Checker's command line for a model folder (run inside it):
-    co-simulation, the ``_ref.opt`` step and stop time, the ``_in.csv`` input, a row at every
+    co-simulation (or Model Exchange, ``fmi_type="me"``: the checker's forward Euler with the
+    step size), the ``_ref.opt`` step and stop time, the ``_in.csv`` input, a row at every
     step, the result in ``<model>_cc.csv`` and the log in ``<model>_cc.log``."""
     return [
         checker,
         "-k",
-        "cs",
+        fmi_type,
         "-h",
         repr(OPTIONS["StepSize"]),
         "-s",
@@ -176,22 +246,29 @@ def _readme(m: CrossCheckModel) -> str:
         if m.compliance_checker
         else ""
     )
+    kind = "co-simulation" if m.fmi_type == "cs" else "Model Exchange"
     about = textwrap.fill(
-        "Biphasic cartilage contact law of Argatov & Mishuris (closed form) as an FMI 2.0 co-simulation "
+        f"Biphasic cartilage contact law of Argatov & Mishuris (closed form) as an FMI {m.fmi_version} {kind} "
         f"FMU exported by {m.tool} {m.tool_version}.  Input `F` [N], outputs `delta0`, `a`, `b` [m], "
         f"`p_max` [Pa], `contact_area` [m2], `valid` (Boolean, 1/0).  Default parameters.  Runs in {m.host}.",
         width=92,
         break_on_hyphens=False,
     )
+    if m.fmi_type == "cs":
+        recorded = """outputs at each communication point, recorded after `doStep`
+  and before the next input is set (the input set at t_n holds over [t_n, t_n + StepSize)).
+  Computed from the closed form, not from the FMU."""
+    else:
+        recorded = """outputs at each output point with the load linear between the
+  samples (continuous): the exact closed form of that load, not from the FMU; an integrator
+  reproduces it to its tolerance (the FMU's states F_int and J, no event indicators)."""
     return f"""# {m.model} (cross-check files)
 
 {about}
 
 - `{m.model}_in.csv`: the load F [N], linear between the samples (t [s], F) =
   {_samples()}: ramps and holds, loading only.
-- `{m.model}_ref.csv`: outputs at each communication point, recorded after `doStep`
-  and before the next input is set (the input set at t_n holds over [t_n, t_n + StepSize)).
-  Computed from the closed form, not from the FMU.
+- `{m.model}_ref.csv`: {recorded}
 - `{m.model}_ref.opt`: StartTime, StopTime, StepSize, RelTol.
 {checker}
 Regenerate with `python -m cartilage_contact_cli.crosscheck`.
@@ -207,15 +284,19 @@ def _write_text(path: Path, text: str) -> None:
         f.write(text)
 
 
-def write_files(outdir: Path, fmus: dict[str, Path] | None = None) -> dict[str, Path]:
-    """Write the cross-check files of every model of :data:`MODELS` under ``outdir`` (see
-    module docstring), copying in ``fmus[kind]`` where given; return kind -> model folder."""
-    ref = reference()
+def _ref_csv(ref: dict[str, np.ndarray]) -> str:
     lines = [",".join(f'"{n}"' for n in ("time", *OUTPUTS))]
     for i in range(ref["time"].size):
         row = [_fmt(ref["time"][i])] + [str(int(ref[n][i])) if n == "valid" else _fmt(ref[n][i]) for n in OUTPUTS]
         lines.append(",".join(row))
-    ref_csv = "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n"
+
+
+def write_files(outdir: Path, fmus: dict[str, Path] | None = None) -> dict[str, Path]:
+    """Write the cross-check files of every model of :data:`MODELS` under ``outdir`` (see
+    module docstring), copying in ``fmus[m.kind]`` (``build_all``'s kinds) where given; return
+    the key of :data:`MODELS` -> model folder."""
+    ref_csv = {fmi_type: _ref_csv(reference(fmi_type)) for fmi_type in ("cs", "me")}
     in_csv = '"time","F"\n' + "".join(f"{_fmt(t)},{_fmt(F)}\n" for t, F in INPUT)
     opt = "".join(f"{key},{value!r}\n" for key, value in OPTIONS.items())
     folders = {}
@@ -223,16 +304,16 @@ def write_files(outdir: Path, fmus: dict[str, Path] | None = None) -> dict[str, 
         folder = Path(outdir) / m.folder
         folder.mkdir(parents=True, exist_ok=True)
         _write_text(folder / f"{m.model}_in.csv", in_csv)
-        _write_text(folder / f"{m.model}_ref.csv", ref_csv)
+        _write_text(folder / f"{m.model}_ref.csv", ref_csv[m.fmi_type])
         _write_text(folder / f"{m.model}_ref.opt", opt)
         if m.compliance_checker:
-            args = shlex.join(checker_arguments(m.model)[1:])
+            args = shlex.join(checker_arguments(m.model, fmi_type=m.fmi_type)[1:])
             script = folder / f"{m.model}_cc.sh"
             _write_text(script, f'#!/bin/sh\n"${{FMUCHECK:-fmuCheck.linux64}}" {args}\n')
             script.chmod(0o755)
         _write_text(folder / "README.md", _readme(m))
-        if fmus and kind in fmus:
-            shutil.copyfile(fmus[kind], folder / f"{m.model}.fmu")
+        if fmus and m.kind in fmus:
+            shutil.copyfile(fmus[m.kind], folder / f"{m.model}.fmu")
         folders[kind] = folder
     return folders
 
@@ -242,13 +323,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--outdir", type=Path, default=Path("crosscheck"), help="root folder (default: crosscheck/)")
     parser.add_argument("--with-fmu", action="store_true", help="also build the FMUs and copy them in")
     args = parser.parse_args(argv)
-    fmus = None
-    if args.with_fmu:
-        from .simulate import ensure_fmu  # noqa: PLC0415
+    if not args.with_fmu:
+        for folder in write_files(args.outdir).values():
+            print(f"cross-check files in {folder}")
+        return 0
+    from cartilage_contact_fmu.build import build_all  # noqa: PLC0415
 
-        fmus = {kind: ensure_fmu(kind) for kind in MODELS}
-    for folder in write_files(args.outdir, fmus).values():
-        print(f"cross-check files in {folder}")
+    with tempfile.TemporaryDirectory(prefix="cartilage_contact_crosscheck_") as tmp:
+        fmus = build_all(tmp)
+        for folder in write_files(args.outdir, fmus).values():
+            print(f"cross-check files in {folder}")
     return 0
 
 

@@ -145,8 +145,10 @@ def ensure_fmu(kind: str = "python", log: Callable[[str], None] | None = None) -
         except (RuntimeError, OSError) as exc:
             raise BuildError(f"--fmu {kind}: cannot build the {kind} FMU here: {exc}") from None
         folder.mkdir(exist_ok=True)
-        for fmu in built.values():
-            os.replace(fmu, folder / Path(fmu).name)
+        for fmu in built.values():  # the FMI 3.0 FMUs keep their fmi3/ folder (the same file names)
+            dest = folder / Path(fmu).relative_to(tmp)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(fmu, dest)
         if kind not in built:
             marker.write_text(f"build_all gave: {', '.join(built)}\n", encoding="utf-8")
             raise InputError(f"--fmu {kind}: this checkout builds no {kind} FMU (build_all gave: {', '.join(built)})")

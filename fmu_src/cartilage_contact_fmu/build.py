@@ -131,13 +131,21 @@ def build_all(outdir: str | Path) -> dict[str, Path]:
         Kind -> FMU path; ``{"python": .../CartilageContact.fmu,
         "native": .../CartilageContactNative.fmu,
         "approach_python": .../CartilageContactApproach.fmu,
-        "approach_native": .../CartilageContactApproachNative.fmu}``.
+        "approach_native": .../CartilageContactApproachNative.fmu,
+        "fmi3_native": .../fmi3/CartilageContactNative.fmu,
+        "fmi3_approach_native": .../fmi3/CartilageContactApproachNative.fmu}``: FMI 2.0
+        co-simulation (pythonfmu), FMI 2.0 co-simulation and Model Exchange (native), FMI 3.0
+        co-simulation and Model Exchange (native, in ``fmi3/``: same file names).
     """
     from .native_build import build_native_fmu  # noqa: PLC0415 - keeps this module free of the C toolchain
+    from .native_build_fmi3 import build_native_fmi3_fmu  # noqa: PLC0415
 
+    fmi3 = Path(outdir) / "fmi3"
     return {
         "python": build_python_fmu(outdir),
         "native": build_native_fmu(outdir),
         "approach_python": build_python_fmu(outdir, APPROACH),
         "approach_native": build_native_fmu(outdir, APPROACH),
+        "fmi3_native": build_native_fmi3_fmu(fmi3),
+        "fmi3_approach_native": build_native_fmi3_fmu(fmi3, APPROACH),
     }

@@ -25,7 +25,15 @@ from __future__ import annotations
 
 from .interface import FmuInterface, Variable
 
-__all__ = ["EXTRA_UNITS", "STATES", "extra_variables", "extra_value_references", "me_interface_header"]
+__all__ = [
+    "EXTRA_UNITS",
+    "STATES",
+    "derivative_dependencies",
+    "extra_variables",
+    "extra_value_references",
+    "me_interface_header",
+    "output_dependencies",
+]
 
 #: Units the extra variables use beside :data:`~cartilage_contact_fmu.interface.UNITS`.
 EXTRA_UNITS: dict[str, dict[str, int]] = {
@@ -113,3 +121,34 @@ def me_interface_header(interface: FmuInterface) -> str:
     lines.append(f"static const char *const cc_extra_variable_names[CC_N_EXTRA_VARIABLES] = {{{names}}};")
     lines.append("#endif")
     return "\n".join(lines) + "\n"
+
+
+def output_dependencies(interface: FmuInterface) -> dict[str, tuple[str, ...]]:
+    """Name -> the knowns (the input and the continuous states) each output depends on: through
+    ``K F = F + chi F_int`` (force) or ``Y(delta0)`` and ``F = Y - chi F_int`` (approach), and
+    ``p_max = p0 - chi J``; ``theta`` on parameters only."""
+    source = interface.input_name
+    force = source == "F"
+    kf = (source, "F_int") if force else (source,)  # what the zone depends on
+    table = {
+        "F": (source, "F_int"),
+        "delta0": kf,
+        "a": kf,
+        "b": kf,
+        "contact_area": kf,
+        "strain": kf,
+        "p_max": (*kf, "J"),
+        "valid": kf,
+        "unloading": kf,
+        "stiffness": (source,),
+        "theta": (),
+    }
+    return {v.name: table[v.name] for v in interface.variables if v.causality == "output"}
+
+
+def derivative_dependencies(interface: FmuInterface) -> dict[str, tuple[str, ...]]:
+    """``der(F_int)``, ``der(J)`` -> the knowns they depend on."""
+    source = interface.input_name
+    if source == "F":
+        return {"der(F_int)": (source,), "der(J)": (source, "F_int", "J")}
+    return {"der(F_int)": (source, "F_int"), "der(J)": (source, "J")}

@@ -46,7 +46,14 @@ import numpy as np
 
 from .fmu_archive import content_guid, write_fmu_zip
 from .interface import APPROACH, FORCE, NATIVE_MODEL_NAME, FmuInterface
-from .model_description import complete_model_description
+from .model_description import _scalar_variable, complete_model_description, initial_unknown_dependencies
+from .model_exchange import (
+    EXTRA_UNITS,
+    derivative_dependencies,
+    extra_variables,
+    me_interface_header,
+    output_dependencies,
+)
 
 __all__ = [
     "APPROACH_NATIVE_SOURCES",
@@ -64,11 +71,11 @@ __all__ = [
 NATIVE_FMU_FILENAME = f"{NATIVE_MODEL_NAME}.fmu"
 #: Compilation units of ``CartilageContactNative``, in the order given to the compiler and in
 #: ``<SourceFiles>``.
-NATIVE_SOURCES = ("cc_fmi2.c", "cc_force.c", "cc_model.c", "cc_field.c")
+NATIVE_SOURCES = ("cc_fmi2.c", "cc_force.c", "cc_model.c", "cc_field.c", "cc_me.c")
 #: Compilation units of ``CartilageContactApproachNative``.
-APPROACH_NATIVE_SOURCES = ("cc_fmi2.c", "cc_approach.c", "cc_model.c", "cc_field.c")
+APPROACH_NATIVE_SOURCES = ("cc_fmi2.c", "cc_approach.c", "cc_model.c", "cc_field.c", "cc_me.c")
 #: Hand-written headers shipped with the sources.
-NATIVE_HEADERS = ("cc_model.h", "cc_field.h", "cc_slave.h", "cc_approach.h")
+NATIVE_HEADERS = ("cc_model.h", "cc_field.h", "cc_slave.h", "cc_approach.h", "cc_me.h")
 #: Gauss-Legendre rules used by the model package (``creep_kernel_G`` and
 #: ``linear_p0_increment``).
 GAUSS_ORDERS = (2, 3, 5, 10, 16)
@@ -212,14 +219,17 @@ def _interface_header(guid: str, interface: FmuInterface = FORCE) -> str:
 def write_generated_headers(
     dest: str | Path, guid: str = _GUID_PLACEHOLDER, interface: FmuInterface = FORCE
 ) -> list[Path]:
-    """Write ``cc_gauss.h`` and ``cc_interface.h`` (of ``interface``) into ``dest``; return their paths."""
+    """Write ``cc_gauss.h``, ``cc_interface.h`` and ``cc_me_interface.h`` (the variables after the
+    table, :mod:`cartilage_contact_fmu.model_exchange`) of ``interface`` into ``dest``; return their paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     gauss = dest / "cc_gauss.h"
     gauss.write_text(_gauss_header())
     header = dest / "cc_interface.h"
     header.write_text(_interface_header(guid, interface))
-    return [gauss, header]
+    me_header = dest / "cc_me_interface.h"
+    me_header.write_text(me_interface_header(interface))
+    return [gauss, header, me_header]
 
 
 def _skeleton_description(interface: FmuInterface = FORCE) -> bytes:
@@ -279,8 +289,80 @@ def native_model_description(guid: str, interface: FmuInterface = FORCE) -> byte
     files = ET.SubElement(cosim, "SourceFiles")
     for name in native_sources(interface):
         ET.SubElement(files, "File", {"name": name})
+    _add_model_exchange(root, interface)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def _add_model_exchange(root: ET.Element, interface: FmuInterface) -> None:
+    """Model Exchange in the FMI 2.0 model description: ``<ModelExchange>`` (the co-simulation
+    capabilities that apply, the same sources), the variables ``J``, ``der(F_int)``, ``der(J)``
+    after the table (:mod:`cartilage_contact_fmu.model_exchange`), their units, ``<Derivatives>``,
+    the outputs' dependencies on the states, and the states and derivatives among the initial
+    unknowns (FMI 2.0 section 2.2.8)."""
+    identifier = interface.native_model_name
+    me = ET.Element(
+        "ModelExchange",
+        {
+            "modelIdentifier": identifier,
+            "needsExecutionTool": "false",
+            "completedIntegratorStepNotNeeded": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "true",
+        },
+    )
+    files = ET.SubElement(me, "SourceFiles")
+    for name in native_sources(interface):
+        ET.SubElement(files, "File", {"name": name})
+    root.insert(0, me)
+    root.set("numberOfEventIndicators", "0")
+    extras = extra_variables(interface, fmi3=False)
+    n = len(interface.variables)
+    index = {v.name: i + 1 for i, v in enumerate(interface.variables)}
+    index.update({v.name: n + 1 + i for i, (v, _) in enumerate(extras)})
+    units = root.find("UnitDefinitions")
+    present = {u.get("name") for u in units}
+    for v, _ in extras:
+        if v.unit not in present:
+            unit = ET.Element("Unit", {"name": v.unit})
+            ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in EXTRA_UNITS[v.unit].items()})
+            units.append(unit)
+            present.add(v.unit)
+    units[:] = sorted(units, key=lambda u: u.get("name"))
+    variables = root.find("ModelVariables")
+    for i, (v, of) in enumerate(extras):
+        sv = _scalar_variable(v, n + i)
+        if of is not None:
+            sv[0].set("derivative", str(index[of]))
+        variables.append(sv)
+
+    def refs(names) -> str:
+        return " ".join(str(i) for i in sorted({index[name] for name in names}))
+
+    structure = root.find("ModelStructure")
+    outputs = structure.find("Outputs")
+    deps = output_dependencies(interface)
+    for unknown in outputs:
+        name = interface.variables[int(unknown.get("index")) - 1].name
+        unknown.set("dependencies", refs(deps[name]))
+    derivatives = ET.Element("Derivatives")
+    for name, names in derivative_dependencies(interface).items():
+        ET.SubElement(derivatives, "Unknown", {"index": str(index[name]), "dependencies": refs(names)})
+    structure.insert(list(structure).index(outputs) + 1, derivatives)
+    initial = structure.find("InitialUnknowns")
+    source = interface.input_name
+    added = {
+        "F_int": (),  # 0 at the start
+        "J": (),
+        "der(F_int)": (source,) if source == "F" else initial_unknown_dependencies("der(F_int)", source),
+        "der(J)": initial_unknown_dependencies("der(J)", source),
+    }
+    for name, names in added.items():
+        ET.SubElement(initial, "Unknown", {"index": str(index[name]), "dependencies": refs(names)})
+    initial[:] = sorted(initial, key=lambda u: int(u.get("index")))
 
 
 def compile_native_library(

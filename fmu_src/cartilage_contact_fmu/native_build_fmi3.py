@@ -2,7 +2,7 @@
 
 :func:`build_native_fmi3_fmu` compiles the FMI 3.0 layer ``cc_fmi3.c`` with the same model
 file (``cc_force.c`` or ``cc_approach.c``), the same law (``cc_model.c``, ``cc_field.c``) and
-the Model Exchange part ``cc_me.c`` as the FMI 2.0 native FMU of the interface, into
+the Model Exchange part (``cc_me.c``) as the FMI 2.0 native FMU of the interface, into
 ``binaries/x86_64-linux/<model identifier>.so``, and packs it with its ``sources/`` (and
 ``sources/buildDescription.xml``, FMI 3.0's list of them).  The FMU is written to
 ``<outdir>/<model identifier>.fmu``; :func:`cartilage_contact_fmu.build.build_all` puts it in
@@ -14,9 +14,8 @@ references, units, start values, descriptions), with FMI 3.0 types (``Float64``,
 ``Boolean``, ``Int32``), and the variables of
 :mod:`cartilage_contact_fmu.model_exchange` after the table: the state ``J`` and the
 derivatives ``der(F_int)``, ``der(J)``, the independent variable ``time`` and the input
-derivative ``der(<input>)``.  The headers ``cc_gauss.h`` and ``cc_interface.h`` are
-:mod:`cartilage_contact_fmu.native_build`'s; ``cc_me_interface.h`` is
-:func:`cartilage_contact_fmu.model_exchange.me_interface_header`'s.  The build is reproducible.
+derivative ``der(<input>)``.  The generated headers are
+:mod:`cartilage_contact_fmu.native_build`'s.  The build is reproducible.
 """
 
 from __future__ import annotations
@@ -30,7 +29,7 @@ from pathlib import Path
 from .fmu_archive import content_guid, write_fmu_zip
 from .interface import FORCE, UNITS, FmuInterface, Variable
 from .model_description import DEFAULT_EXPERIMENT, format_xs_double, initial_unknown_dependencies
-from .model_exchange import EXTRA_UNITS, extra_variables, me_interface_header
+from .model_exchange import EXTRA_UNITS, derivative_dependencies, extra_variables, output_dependencies
 from .native_build import (
     _DESCRIPTIONS,
     _GUID_PLACEHOLDER,
@@ -42,10 +41,8 @@ from .native_build import (
     write_generated_headers,
 )
 
-__all__ = ["FMI3_HEADERS", "build_native_fmi3_fmu", "fmi3_model_description", "fmi3_sources"]
+__all__ = ["build_native_fmi3_fmu", "fmi3_model_description", "fmi3_sources"]
 
-#: Headers of the FMI 3.0 FMUs beside the FMI 2.0 ones.
-FMI3_HEADERS = ("cc_me.h",)
 #: The FMI 3.0 platform tuple of the binaries this build writes (Linux, x86-64).
 PLATFORM = "x86_64-linux"
 _GUID_NAMESPACE = uuid.UUID("8d3f6a2e-1b4c-4e7a-9f05-3c2d1e0b7a94")
@@ -54,7 +51,7 @@ _TYPES = {"Real": "Float64", "Boolean": "Boolean", "Integer": "Int32"}
 
 def fmi3_sources(interface: FmuInterface = FORCE) -> tuple[str, ...]:
     """The compilation units: ``cc_fmi3.c`` in place of ``cc_fmi2.c``, and ``cc_me.c``."""
-    return tuple("cc_fmi3.c" if name == "cc_fmi2.c" else name for name in native_sources(interface)) + ("cc_me.c",)
+    return tuple("cc_fmi3.c" if name == "cc_fmi2.c" else name for name in native_sources(interface))
 
 
 def _variables(interface: FmuInterface) -> list[tuple[int, Variable, str | None]]:
@@ -92,24 +89,8 @@ def _structure(interface: FmuInterface, vrs: dict[str, int]) -> ET.Element:
     the states (Model Exchange; co-simulation uses the input's), initial unknowns."""
     source = interface.input_name
     force = source == "F"
-    kf = (source, "F_int") if force else (source,)  # what K F (the zone) depends on
-    output_deps = {
-        "F": (source, "F_int"),
-        "delta0": kf,
-        "a": kf,
-        "b": kf,
-        "contact_area": kf,
-        "strain": kf,
-        "p_max": (*kf, "J") if force else (source, "J"),
-        "valid": kf,
-        "unloading": kf,
-        "stiffness": (source,),
-        "theta": (),
-    }
-    derivative_deps = {
-        "der(F_int)": (source,) if force else (source, "F_int"),
-        "der(J)": (*kf, "J"),
-    }
+    output_deps = output_dependencies(interface)
+    derivative_deps = derivative_dependencies(interface)
     structure = ET.Element("ModelStructure")
 
     def unknown(tag: str, name: str, deps) -> None:
@@ -223,9 +204,8 @@ def build_native_fmi3_fmu(outdir: str | Path, interface: FmuInterface = FORCE, c
     with tempfile.TemporaryDirectory(prefix="cartilage_contact_fmi3_") as tmp:
         sources_dir = Path(tmp) / "sources"
         sources_dir.mkdir()
-        for name in sources + NATIVE_HEADERS + FMI3_HEADERS:
+        for name in sources + NATIVE_HEADERS:
             shutil.copyfile(src / name, sources_dir / name)
-        (sources_dir / "cc_me_interface.h").write_text(me_interface_header(interface))
         (sources_dir / "buildDescription.xml").write_bytes(_build_description(interface))
         write_generated_headers(sources_dir, _GUID_PLACEHOLDER, interface)
         provisional = {f"sources/{p.name}": p.read_bytes() for p in sorted(sources_dir.iterdir())}

@@ -1,7 +1,13 @@
 /*
- * FMI 2.0 co-simulation layer of the native CartilageContact FMUs: one file for every model
- * (CartilageContactNative: cc_force.c; CartilageContactApproachNative: cc_approach.c), compiled
- * with the model's generated cc_interface.h; the model is reached through cc_slave.h only.
+ * FMI 2.0 layer of the native CartilageContact FMUs, co-simulation and Model Exchange: one file
+ * for every model (CartilageContactNative: cc_force.c; CartilageContactApproachNative:
+ * cc_approach.c), compiled with the model's generated cc_interface.h and cc_me_interface.h; the
+ * model is reached through cc_slave.h (co-simulation) and cc_me.h (Model Exchange) only.
+ *
+ * Model Exchange: the continuous states F_int and J (cc_me.h) with their derivatives; the running
+ * maximum behind `unloading` and `valid` is updated at fmi2CompletedIntegratorStep and
+ * fmi2NewDiscreteStates; no event indicators.  Below it the outputs are the closed form continued,
+ * `valid` false (one warning; with stop_when_invalid an error).
  *
  * Semantics (the README's "Semantics", as the pythonfmu FMUs): direct feedthrough of the input u
  * (F or delta0); fmi2DoStep holds u on [t, t + h) unless a first-order input derivative was set
@@ -33,6 +39,8 @@
 
 #include "fmi2Functions.h"
 
+#include "cc_me.h"
+#include "cc_me_interface.h"
 #include "cc_slave.h"
 
 /* ------------------------------------------------------------------------ */
@@ -44,13 +52,17 @@ enum {
     ST_INIT = 1 << 1,
     ST_STEP_COMPLETE = 1 << 2,
     ST_TERMINATED = 1 << 3,
-    ST_ERROR = 1 << 4
+    ST_ERROR = 1 << 4,
+    ST_EVENT = 1 << 5, /* Model Exchange: event mode */
+    ST_CONT = 1 << 6   /* Model Exchange: continuous-time mode */
 };
 
-#define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
-#define MASK_SET_INPUT (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+#define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR | ST_EVENT | ST_CONT)
+#define ST_RUNNING (ST_STEP_COMPLETE | ST_EVENT | ST_CONT)
+#define MASK_SET_INPUT (ST_INSTANTIATED | ST_INIT | ST_RUNNING)
 #define MASK_SET_PARAMETER (ST_INSTANTIATED | ST_INIT)
-#define MASK_GET (ST_INIT | ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
+#define MASK_GET (ST_INIT | ST_RUNNING | ST_TERMINATED | ST_ERROR)
+#define MASK_ME_GET (ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
 #define MASK_GET_OUTPUT_DERIVATIVES (ST_STEP_COMPLETE | ST_TERMINATED | ST_ERROR)
 /* fmi2Get*Status: stepComplete, stepInProgress, stepFailed, terminated (FMI 2.0 CS state table;
  * this FMU never enters stepInProgress or stepFailed) */
@@ -60,14 +72,16 @@ enum {
  * cc_field when ms.fs.nodes > 0). */
 typedef struct {
     int machine;                 /* ST_* */
+    int me;                      /* 1: a Model Exchange instance, 0: co-simulation */
     double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
     cc_settings set;             /* closed_form_only, stop_when_invalid */
     int history_nodes;
     double start_time;
-    double time; /* the end of the last step [s] */
+    double time; /* co-simulation: the end of the last step; Model Exchange: fmi2SetTime's [s] */
     int initialized;
     cc_constants c;
     cc_model_state ms; /* the input, its derivative and the model's history (cc_slave.h) */
+    cc_me_state mes;   /* the Model Exchange states (cc_me.h) */
 } cc_data;
 
 typedef struct {
@@ -94,7 +108,7 @@ typedef struct {
 
 static size_t state_object_bytes(int nodes) { return offsetof(cc_state, arrays) + 2 * (size_t)nodes * sizeof(double); }
 
-/* Serialized FMU state, format version 4 (little-endian):
+/* Serialized FMU state, format version 5 (little-endian):
  *   bytes  0..7   magic "CCNATIVE" (force model), "CCAPPRCH" (approach model)
  *          8..11  format version (4)
  *         12..15  payload size (the bytes after this 24-byte header)
@@ -102,9 +116,9 @@ static size_t state_object_bytes(int nodes) { return offsetof(cc_state, arrays) 
  *   payload: sizeof(cc_data) (32 bits), N = fs.nodes (32 bits), the cc_data bytes, I[N], P[N]
  * i.e. 32 + sizeof(cc_data) + 16 N bytes.  Version 2 (before the history field) had the cc_data
  * bytes alone as payload; version 3 the cc_data of the force model before the split into an FMI
- * layer and model files. */
+ * layer and model files; version 4 the cc_data before Model Exchange. */
 static const char cc_state_magic[8] = CC_STATE_MAGIC;
-#define CC_STATE_VERSION 4u
+#define CC_STATE_VERSION 5u
 #define CC_STATE_HEADER 24u
 #define CC_STATE_PREFIX 8u /* sizeof(cc_data) and N at the start of the payload */
 
@@ -157,6 +171,8 @@ static const char *state_name(int machine) {
     case ST_STEP_COMPLETE: return "step complete";
     case ST_TERMINATED: return "terminated";
     case ST_ERROR: return "error";
+    case ST_EVENT: return "event mode";
+    case ST_CONT: return "continuous-time mode";
     default: return "unknown";
     }
 }
@@ -167,6 +183,14 @@ static const char *state_name(int machine) {
         if (!((inst)->d.machine & (mask)))                                                                         \
             FAIL((inst), "%s: illegal call sequence: not allowed in the %s state", (fname),                        \
                  state_name((inst)->d.machine));                                                                   \
+    } while (0)
+
+/* co-simulation or Model Exchange functions only */
+#define CHECK_TYPE(inst, want_me, fname)                                                                           \
+    do {                                                                                                           \
+        if ((inst)->d.me != (want_me))                                                                             \
+            FAIL((inst), "%s: a %s function, and this instance was instantiated for %s", (fname),                  \
+                 (want_me) ? "Model Exchange" : "co-simulation", (inst)->d.me ? "Model Exchange" : "co-simulation"); \
     } while (0)
 
 #define CHECK_ARRAY(inst, n, ptr, fname, what)                                                                     \
@@ -210,8 +234,9 @@ static int field_memory(cc_instance *inst, int n) {
     return 0;
 }
 
-/* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0) */
-static int runs_field(const cc_data *d) { return !d->set.closed_form_only && d->c.chi > 0.0; }
+/* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0;
+ * co-simulation only) */
+static int runs_field(const cc_data *d) { return !d->me && !d->set.closed_form_only && d->c.chi > 0.0; }
 
 void cc_warn(cc_report *r, const char *fmt, ...) {
     va_list ap;
@@ -236,9 +261,10 @@ static fmi2Status log_warnings(cc_instance *inst, const cc_report *r) {
     return r->n_warnings > 0 ? fmi2Warning : fmi2OK;
 }
 
-static void set_start_values(cc_data *d) {
+static void set_start_values(cc_data *d, int me) {
     memset(d, 0, sizeof *d);
     d->machine = ST_INSTANTIATED;
+    d->me = me;
     d->par[CC_BODY1_R1] = CC_START_BODY1_R1;
     d->par[CC_BODY1_R2] = CC_START_BODY1_R2;
     d->par[CC_BODY2_R1] = CC_START_BODY2_R1;
@@ -256,6 +282,7 @@ static void set_start_values(cc_data *d) {
     d->ms.u = CC_START_INPUT;
     d->ms.dudt = 0.0;
     cc_slave_start(NULL, 0, 0.0, &d->ms);
+    cc_me_start(&d->mes);
 }
 
 /* value reference -> index in cc_data.par, or -1 */
@@ -277,7 +304,9 @@ static int parameter_index(fmi2ValueReference vr) {
 }
 
 static const char *variable_name(fmi2ValueReference vr) {
-    return vr < CC_N_VARIABLES ? cc_variable_names[vr] : "(unknown)";
+    if (vr < CC_N_VARIABLES) return cc_variable_names[vr];
+    if (vr <= CC_VR_DER_J) return cc_extra_variable_names[vr - CC_N_VARIABLES]; /* J, der(F_int), der(J) */
+    return "(unknown)";
 }
 
 /* Constants to evaluate with: final after initialization, provisional before. */
@@ -307,10 +336,22 @@ static const cc_model_state *model_state(const cc_instance *inst, cc_model_state
     return tmp;
 }
 
+/* Model Exchange: the states to evaluate with (before initialization: the start) */
+static const cc_me_state *me_state(const cc_instance *inst, cc_me_state *tmp) {
+    if (inst->d.initialized) return &inst->d.mes;
+    cc_me_start(tmp);
+    return tmp;
+}
+
 /* The outputs for the current input, cached (direct feedthrough: the field's elastic response
  * to a new input is solved here and kept for the following fmi2DoStep).  NULL after logging an
  * error and entering the error state (a field that cannot be solved: never NaN outputs). */
 static const cc_values *outputs(cc_instance *inst, const cc_constants *c, const char *fname) {
+    if (!inst->out_fresh && inst->d.me) {
+        cc_me_state tmp;
+        cc_me_outputs(c, me_state(inst, &tmp), inst->d.ms.u, &inst->out);
+        inst->out_fresh = inst->d.initialized;
+    }
     if (!inst->out_fresh) {
         cc_model_state tmp;
         cc_report rep;
@@ -365,9 +406,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                   "fmi2Instantiate: instanceName is NULL or empty");
         return NULL;
     }
-    if (fmuType != fmi2CoSimulation) {
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
         cb.logger(cb.componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                  "fmi2Instantiate: " CC_MODEL_IDENTIFIER " supports co-simulation only (fmuType = fmi2CoSimulation)");
+                  "fmi2Instantiate: fmuType is neither fmi2ModelExchange nor fmi2CoSimulation");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, CC_GUID) != 0) {
@@ -393,8 +434,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     strcpy(inst->name, instanceName);
     inst->logging_on = loggingOn != fmi2False;
-    set_start_values(&inst->d);
-    cc_log(inst, fmi2OK, "fmi2Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created", instanceName);
+    set_start_values(&inst->d, fmuType == fmi2ModelExchange);
+    cc_log(inst, fmi2OK, "fmi2Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created for %s", instanceName,
+           fmuType == fmi2ModelExchange ? "Model Exchange" : "co-simulation");
     return inst;
 }
 
@@ -435,6 +477,39 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     return fmi2OK;
 }
 
+/* Model Exchange: the running maximum at an update (end of initialization, event, completed
+ * integrator step); fmi2OK, fmi2Warning when the closed form leaves its validity (first time), or
+ * an error with stop_when_invalid. */
+static fmi2Status me_update(cc_instance *inst, const char *fname) {
+    cc_data *d = &inst->d;
+    const double before = d->mes.u_max;
+    if (cc_me_update(&d->c, &d->mes, d->ms.u)) {
+        char ru[40], rt[40], rm[40];
+        repr(d->ms.u, ru);
+        repr(d->time, rt);
+        repr(before, rm);
+        mark_dirty(inst);
+#if CC_APPROACH_MODEL
+#define CC_FALL "the approach delta0 = %s m at t = %s s is below its largest value so far, %s m"
+#else
+#define CC_FALL "with F = %s N at t = %s s, K F is below its largest value so far, %s N"
+#endif
+        if (d->set.stop_when_invalid)
+            FAIL(inst, "%s: " CC_FALL ": the contact zone shrinks, outside the closed form's validity (Model "
+                       "Exchange runs the closed form only); stop_when_invalid = true: simulation stopped",
+                 fname, ru, rt, rm);
+        if (!d->mes.invalid_warned) {
+            d->mes.invalid_warned = 1;
+            cc_log(inst, fmi2Warning, "%s: " CC_FALL ": the contact zone shrinks, outside the closed form's validity "
+                                      "(Model Exchange runs the closed form only); valid = false from now on",
+                   fname, ru, rt, rm);
+            return fmi2Warning;
+        }
+#undef CC_FALL
+    }
+    return fmi2OK;
+}
+
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
     char msg[512];
@@ -449,8 +524,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
              (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
     d->time = d->start_time;
     cc_slave_start(&inst->field, runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
+    cc_me_start(&d->mes);
     d->initialized = 1;
-    d->machine = ST_STEP_COMPLETE;
+    d->machine = d->me ? ST_EVENT : ST_STEP_COMPLETE;
     mark_dirty(inst);
     {
         char r[5][40];
@@ -462,12 +538,12 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         cc_log(inst, fmi2OK, "initialized: s = %s, m = %s Pa/m3, chi = %s 1/s, C = %s N/m6, theta = %s rad", r[0],
                r[1], r[2], r[3], r[4]);
     }
-    return fmi2OK;
+    return d->me ? me_update(inst, "fmi2ExitInitializationMode") : fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
-    CHECK_STATE(inst, ST_STEP_COMPLETE, "fmi2Terminate");
+    CHECK_STATE(inst, ST_RUNNING, "fmi2Terminate");
     inst->d.machine = ST_TERMINATED;
     return fmi2OK;
 }
@@ -476,7 +552,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2Reset");
     field_memory(inst, 0); /* freeing cannot fail */
-    set_start_values(&inst->d);
+    set_start_values(&inst->d, inst->d.me);
     inst->prov_fresh = 0;
     mark_dirty(inst);
     return fmi2OK;
@@ -506,7 +582,36 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             continue;
         }
         switch (vr[i]) {
-        case CC_VR_F_INT: value[i] = inst->d.initialized ? inst->d.ms.hist.F_int : 0.0; continue;
+        case CC_VR_F_INT:
+            value[i] = !inst->d.initialized ? 0.0 : inst->d.me ? inst->d.mes.x[CC_ME_X_F_INT] : inst->d.ms.hist.F_int;
+            continue;
+        case CC_VR_J: case CC_VR_DER_F_INT: case CC_VR_DER_J:
+            if (vr[i] == CC_VR_J && !inst->d.initialized) { /* 0 at the start, like F_int */
+                value[i] = 0.0;
+                continue;
+            }
+            {
+                /* co-simulation: the states of its closed-form history (cc_me_of_history) */
+                double dx[CC_ME_NX];
+                cc_me_state tmp;
+                const cc_me_state *st;
+                if (!k && !(k = constants(inst, "fmi2GetReal", &status))) return status;
+                if (inst->d.me) {
+                    st = me_state(inst, &tmp);
+                } else {
+                    cc_model_state mtmp;
+                    cc_me_of_history(k, model_state(inst, &mtmp), &tmp);
+                    st = &tmp;
+                }
+                cc_me_derivatives(k, st, inst->d.ms.u, dx);
+                if (vr[i] == CC_VR_J) dx[CC_ME_X_J] = st->x[CC_ME_X_J];
+                else if (vr[i] == CC_VR_DER_F_INT) dx[CC_ME_X_J] = dx[CC_ME_X_F_INT];
+                value[i] = dx[CC_ME_X_J];
+                if (!isfinite(value[i]))
+                    FAIL(inst, "fmi2GetReal: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                         variable_name(vr[i]));
+            }
+            continue;
         case CC_VR_F: case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
         case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
         case CC_VR_STRAIN:
@@ -628,9 +733,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             inst->d.par[p] = value[i]; /* checked at fmi2ExitInitializationMode */
             inst->prov_fresh = 0;
             mark_dirty(inst);
-        } else if (vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') {
-            FAIL(inst, "fmi2SetReal: %s (value reference %u) is not an input or a parameter: it cannot be set",
-                 variable_name(vr[i]), (unsigned)vr[i]);
+        } else if ((vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') ||
+                   (vr[i] >= CC_N_VARIABLES && vr[i] <= CC_VR_DER_J)) {
+            FAIL(inst, "fmi2SetReal: %s (value reference %u) is not an input or a parameter: it cannot be set%s",
+                 variable_name(vr[i]), (unsigned)vr[i],
+                 vr[i] == CC_VR_F_INT || vr[i] == CC_VR_J ? " (continuous states: fmi2SetContinuousStates)" : "");
         } else {
             FAIL(inst, "fmi2SetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
                  (unsigned)vr[i]);
@@ -729,6 +836,9 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     int n;
     CHECK_STATE(inst, ST_ANY, "fmi2SetFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SetFMUstate: argument FMUstate is NULL");
+    if (st->d.me != inst->d.me)
+        FAIL(inst, "fmi2SetFMUstate: the FMU state belongs to a %s instance, this one is %s: state not restored",
+             st->d.me ? "Model Exchange" : "co-simulation", inst->d.me ? "Model Exchange" : "co-simulation");
     n = st->d.ms.fs.nodes;
     if (n > 0 && field_memory(inst, n))
         FAIL(inst, "fmi2SetFMUstate: out of memory for the history field (%lu bytes): state not restored",
@@ -806,9 +916,12 @@ static int finite_nonnegative(const double *v, int n) {
  * not belong to its settings) is refused all the same. */
 static const char *state_problem(const cc_data *d, const double *I, const double *P) {
     const cc_field_state *fs = &d->ms.fs;
-    const int running = d->machine == ST_STEP_COMPLETE || d->machine == ST_TERMINATED;
+    const int running = (d->machine & (ST_RUNNING | ST_TERMINATED)) != 0;
+    const char *problem;
     cc_constants c;
     if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
+        return "machine state";
+    if (!is_flag(d->me) || (d->me ? d->machine == ST_STEP_COMPLETE : (d->machine & (ST_EVENT | ST_CONT)) != 0))
         return "machine state";
     if (!(is_flag(d->set.stop_when_invalid) && is_flag(d->initialized) && is_flag(d->set.closed_form_only) &&
           is_flag(fs->has_unloaded)))
@@ -827,6 +940,7 @@ static const char *state_problem(const cc_data *d, const double *I, const double
         return "history field";
     if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
         return "history field";
+    if ((problem = cc_me_state_problem(&d->mes)) != NULL) return problem;
     return cc_slave_state_problem(d->initialized ? &c : NULL, &d->ms);
 }
 
@@ -933,53 +1047,78 @@ static int real_output_of(const cc_instance *inst, fmi2ValueReference vr, const 
 }
 
 /* FMI 2.0 section 2.1.9: dvUnknown = J dvKnown with J the partial derivatives of the unknowns
- * (Real outputs) with respect to the knowns (the input), at the current state. */
+ * (Real outputs; in Model Exchange also der(F_int), der(J)) with respect to the knowns (the input;
+ * in Model Exchange also the states F_int, J), at the current state. */
+static int known_index(const cc_instance *inst, fmi2ValueReference vr) {
+    if (vr == CC_VR_INPUT) return 0;
+    if (inst->d.me && vr == CC_VR_F_INT) return 1 + CC_ME_X_F_INT;
+    if (inst->d.me && vr == CC_VR_J) return 1 + CC_ME_X_J;
+    return -1;
+}
+
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
     cc_instance *inst = (cc_instance *)c;
     fmi2Status status = fmi2OK;
     const cc_constants *k;
-    cc_model_state tmp;
-    cc_values dd;
-    cc_report rep;
-    double seed = 0.0;
-    size_t i;
+    cc_values dy_du, dy_dx[CC_ME_NX];
+    double ddx_du[CC_ME_NX], ddx_dx[CC_ME_NX][CC_ME_NX];
+    size_t i, j;
     CHECK_STATE(inst, MASK_GET, "fmi2GetDirectionalDerivative");
     CHECK_ARRAY(inst, nUnknown, vUnknown_ref, "fmi2GetDirectionalDerivative", "vUnknown_ref[]");
     CHECK_ARRAY(inst, nUnknown, dvUnknown, "fmi2GetDirectionalDerivative", "dvUnknown[]");
     CHECK_ARRAY(inst, nKnown, vKnown_ref, "fmi2GetDirectionalDerivative", "vKnown_ref[]");
     CHECK_ARRAY(inst, nKnown, dvKnown, "fmi2GetDirectionalDerivative", "dvKnown[]");
-    for (i = 0; i < nKnown; i++) {
-        if (vKnown_ref[i] != CC_VR_INPUT)
-            FAIL(inst, "fmi2GetDirectionalDerivative: known value reference %u (%s) is not the input "
-                       CC_INPUT_NAME ": only derivatives with respect to the input are provided",
-                 (unsigned)vKnown_ref[i], variable_name(vKnown_ref[i]));
-        if (!isfinite(dvKnown[i])) {
+    for (j = 0; j < nKnown; j++) {
+        if (known_index(inst, vKnown_ref[j]) < 0)
+            FAIL(inst, "fmi2GetDirectionalDerivative: known value reference %u (%s) is not the input " CC_INPUT_NAME
+                       "%s", (unsigned)vKnown_ref[j], variable_name(vKnown_ref[j]),
+                 inst->d.me ? " or a continuous state (F_int, J)"
+                            : ": only derivatives with respect to the input are provided");
+        if (!isfinite(dvKnown[j])) {
             char r[40];
-            repr(dvKnown[i], r);
-            FAIL(inst, "fmi2GetDirectionalDerivative: seed dvKnown[%u] = %s for " CC_INPUT_NAME " is not finite",
-                 (unsigned)i, r);
+            repr(dvKnown[j], r);
+            FAIL(inst, "fmi2GetDirectionalDerivative: seed dvKnown[%u] = %s for %s is not finite", (unsigned)j, r,
+                 variable_name(vKnown_ref[j]));
         }
-        seed += dvKnown[i];
     }
     if (nUnknown == 0) return fmi2OK;
     if (!(k = constants(inst, "fmi2GetDirectionalDerivative", &status))) return status;
-    rep.n_warnings = 0;
-    if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &dd, &rep))
-        FAIL(inst, "fmi2GetDirectionalDerivative: %s", rep.error);
+    memset(dy_dx, 0, sizeof dy_dx);
+    memset(ddx_du, 0, sizeof ddx_du);
+    memset(ddx_dx, 0, sizeof ddx_dx);
+    if (inst->d.me) {
+        cc_me_state tmp;
+        cc_me_jacobian(k, me_state(inst, &tmp), inst->d.ms.u, &dy_du, dy_dx, ddx_du, ddx_dx);
+    } else {
+        cc_model_state tmp;
+        cc_report rep;
+        rep.n_warnings = 0;
+        if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &dy_du, &rep))
+            FAIL(inst, "fmi2GetDirectionalDerivative: %s", rep.error);
+    }
     for (i = 0; i < nUnknown; i++) {
-        double d;
-        if (vUnknown_ref[i] == CC_VR_INPUT) {
-            d = 1.0;
-        } else if (!real_output_of(inst, vUnknown_ref[i], &dd, &d)) {
-            FAIL(inst, "fmi2GetDirectionalDerivative: unknown value reference %u (%s) is not a Real output",
-                 (unsigned)vUnknown_ref[i], variable_name(vUnknown_ref[i]));
+        const fmi2ValueReference u = vUnknown_ref[i];
+        double total = 0.0;
+        for (j = 0; j < nKnown; j++) {
+            const int kn = known_index(inst, vKnown_ref[j]);
+            double d;
+            if (inst->d.me && (u == CC_VR_DER_F_INT || u == CC_VR_DER_J)) {
+                const int row = u == CC_VR_DER_F_INT ? CC_ME_X_F_INT : CC_ME_X_J;
+                d = kn == 0 ? ddx_du[row] : ddx_dx[row][kn - 1];
+            } else if (u == CC_VR_INPUT) {
+                d = kn == 0 ? 1.0 : 0.0;
+            } else if (!real_output_of(inst, u, kn == 0 ? &dy_du : &dy_dx[kn - 1], &d)) {
+                FAIL(inst, "fmi2GetDirectionalDerivative: unknown value reference %u (%s) is not a Real output%s",
+                     (unsigned)u, variable_name(u), inst->d.me ? " or a state derivative" : "");
+            }
+            total += d * dvKnown[j];
         }
-        dvUnknown[i] = d * seed;
+        dvUnknown[i] = total;
         if (!isfinite(dvUnknown[i]))
             FAIL(inst, "fmi2GetDirectionalDerivative: the derivative of %s is not finite (" CC_INPUT_NOUN
-                       " out of floating-point range)", variable_name(vUnknown_ref[i]));
+                       " out of floating-point range)", variable_name(u));
     }
     /* the history field's tangent used the solver's work arrays: the cached outputs stay valid */
     return fmi2OK;
@@ -995,6 +1134,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     size_t i;
     char r[40];
     CHECK_STATE(inst, MASK_SET_INPUT, "fmi2SetRealInputDerivatives");
+    CHECK_TYPE(inst, 0, "fmi2SetRealInputDerivatives");
     CHECK_ARRAY(inst, nvr, vr, "fmi2SetRealInputDerivatives", "vr[]");
     CHECK_ARRAY(inst, nvr, order, "fmi2SetRealInputDerivatives", "order[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2SetRealInputDerivatives", "value[]");
@@ -1023,6 +1163,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     cc_report rep;
     size_t i;
     CHECK_STATE(inst, MASK_GET_OUTPUT_DERIVATIVES, "fmi2GetRealOutputDerivatives");
+    CHECK_TYPE(inst, 0, "fmi2GetRealOutputDerivatives");
     CHECK_ARRAY(inst, nvr, vr, "fmi2GetRealOutputDerivatives", "vr[]");
     CHECK_ARRAY(inst, nvr, order, "fmi2GetRealOutputDerivatives", "order[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2GetRealOutputDerivatives", "value[]");
@@ -1158,42 +1299,134 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 }
 
 /* ------------------------------------------------------------------------ */
-/* Model exchange: not supported (exported so that every FMI 2.0 symbol      */
-/* resolves; each call is an error)                                           */
+/* Model Exchange                                                             */
 /* ------------------------------------------------------------------------ */
 
-#define NOT_ME(fname)                                                                                              \
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_EVENT | ST_CONT, "fmi2EnterEventMode");
+    CHECK_TYPE(inst, 1, "fmi2EnterEventMode");
+    inst->d.machine = ST_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_EVENT, "fmi2NewDiscreteStates");
+    if (!e) FAIL(inst, "fmi2NewDiscreteStates: argument fmi2eventInfo is NULL");
+    e->newDiscreteStatesNeeded = fmi2False;
+    e->terminateSimulation = fmi2False;
+    e->nominalsOfContinuousStatesChanged = fmi2False;
+    e->valuesOfContinuousStatesChanged = fmi2False;
+    e->nextEventTimeDefined = fmi2False;
+    e->nextEventTime = 0.0;
+    return me_update(inst, "fmi2NewDiscreteStates");
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_EVENT, "fmi2EnterContinuousTimeMode");
+    inst->d.machine = ST_CONT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    cc_instance *inst = (cc_instance *)c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK_STATE(inst, ST_CONT, "fmi2CompletedIntegratorStep");
+    if (!enterEventMode || !terminateSimulation)
+        FAIL(inst, "fmi2CompletedIntegratorStep: argument enterEventMode or terminateSimulation is NULL");
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return me_update(inst, "fmi2CompletedIntegratorStep");
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    cc_instance *inst = (cc_instance *)c;
+    CHECK_STATE(inst, ST_EVENT | ST_CONT, "fmi2SetTime");
+    CHECK_TYPE(inst, 1, "fmi2SetTime");
+    if (!isfinite(time)) {
+        char r[40];
+        repr(time, r);
+        FAIL(inst, "fmi2SetTime: time = %s s is not finite", r);
+    }
+    inst->d.time = time;
+    return fmi2OK;
+}
+
+#define CHECK_NX(inst, n, fname)                                                                                   \
     do {                                                                                                           \
-        cc_instance *inst = (cc_instance *)c;                                                                      \
-        if (!inst) return fmi2Error;                                                                               \
-        FAIL(inst, fname ": model exchange is not supported by " CC_MODEL_IDENTIFIER " (co-simulation only)");     \
+        if ((n) != CC_ME_NX)                                                                                       \
+            FAIL((inst), "%s: nx = %lu, this FMU has %d continuous states (F_int, J)", (fname), (unsigned long)(n), \
+                 CC_ME_NX);                                                                                        \
     } while (0)
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) { NOT_ME("fmi2EnterEventMode"); }
-fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) { (void)e; NOT_ME("fmi2NewDiscreteStates"); }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { NOT_ME("fmi2EnterContinuousTimeMode"); }
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean nse, fmi2Boolean *em, fmi2Boolean *ts) {
-    (void)nse; (void)em; (void)ts;
-    NOT_ME("fmi2CompletedIntegratorStep");
-}
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { (void)time; NOT_ME("fmi2SetTime"); }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    (void)x; (void)nx;
-    NOT_ME("fmi2SetContinuousStates");
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    CHECK_STATE(inst, ST_EVENT | ST_CONT, "fmi2SetContinuousStates");
+    CHECK_ARRAY(inst, nx, x, "fmi2SetContinuousStates", "x[]");
+    CHECK_NX(inst, nx, "fmi2SetContinuousStates");
+    for (i = 0; i < nx; i++)
+        if (!isfinite(x[i])) {
+            char r[40];
+            repr(x[i], r);
+            FAIL(inst, "fmi2SetContinuousStates: %s = %s is not finite: states refused",
+                 i == CC_ME_X_F_INT ? "F_int" : "J", r);
+        }
+    for (i = 0; i < nx; i++) inst->d.mes.x[i] = x[i];
+    mark_dirty(inst);
+    return fmi2OK;
 }
+
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
-    (void)derivatives; (void)nx;
-    NOT_ME("fmi2GetDerivatives");
+    cc_instance *inst = (cc_instance *)c;
+    fmi2Status status = fmi2OK;
+    const cc_constants *k;
+    cc_me_state tmp;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi2GetDerivatives");
+    CHECK_TYPE(inst, 1, "fmi2GetDerivatives");
+    CHECK_ARRAY(inst, nx, derivatives, "fmi2GetDerivatives", "derivatives[]");
+    CHECK_NX(inst, nx, "fmi2GetDerivatives");
+    if (!(k = constants(inst, "fmi2GetDerivatives", &status))) return status;
+    cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, derivatives);
+    for (i = 0; i < nx; i++)
+        if (!isfinite(derivatives[i]))
+            FAIL(inst, "fmi2GetDerivatives: der(%s) is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                 i == CC_ME_X_F_INT ? "F_int" : "J");
+    return fmi2OK;
 }
+
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
-    (void)eventIndicators; (void)ni;
-    NOT_ME("fmi2GetEventIndicators");
+    cc_instance *inst = (cc_instance *)c;
+    (void)eventIndicators;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi2GetEventIndicators");
+    CHECK_TYPE(inst, 1, "fmi2GetEventIndicators");
+    if (ni != 0) FAIL(inst, "fmi2GetEventIndicators: ni = %lu, this FMU has no event indicators", (unsigned long)ni);
+    return fmi2OK;
 }
+
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)x; (void)nx;
-    NOT_ME("fmi2GetContinuousStates");
+    cc_instance *inst = (cc_instance *)c;
+    cc_me_state tmp;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET, "fmi2GetContinuousStates");
+    CHECK_TYPE(inst, 1, "fmi2GetContinuousStates");
+    CHECK_ARRAY(inst, nx, x, "fmi2GetContinuousStates", "x[]");
+    CHECK_NX(inst, nx, "fmi2GetContinuousStates");
+    for (i = 0; i < nx; i++) x[i] = me_state(inst, &tmp)->x[i];
+    return fmi2OK;
 }
+
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
-    (void)x_nominal; (void)nx;
-    NOT_ME("fmi2GetNominalsOfContinuousStates");
+    cc_instance *inst = (cc_instance *)c;
+    size_t i;
+    CHECK_STATE(inst, MASK_ME_GET | ST_INSTANTIATED, "fmi2GetNominalsOfContinuousStates");
+    CHECK_TYPE(inst, 1, "fmi2GetNominalsOfContinuousStates");
+    CHECK_ARRAY(inst, nx, x_nominal, "fmi2GetNominalsOfContinuousStates", "x_nominal[]");
+    CHECK_NX(inst, nx, "fmi2GetNominalsOfContinuousStates");
+    for (i = 0; i < nx; i++) x_nominal[i] = 1.0; /* the model description's nominal (default) */
+    return fmi2OK;
 }

@@ -625,17 +625,27 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
             value[i] = !inst->d.initialized ? 0.0 : inst->d.me ? inst->d.mes.x[CC_ME_X_F_INT] : inst->d.ms.hist.F_int;
             continue;
         case CC_VR_J: case CC_VR_DER_F_INT: case CC_VR_DER_J:
-            if (!inst->d.me)
-                FAIL(inst, "fmi3GetFloat64: %s is a variable of Model Exchange: not available in co-simulation (the "
-                           "co-simulation history carries the centre pressure instead of J)", variable_name(vr[i]));
-            if (vr[i] == CC_VR_J) {
-                value[i] = inst->d.initialized ? inst->d.mes.x[CC_ME_X_J] : 0.0;
-            } else {
+            if (vr[i] == CC_VR_J && !inst->d.initialized) { /* 0 at the start, like F_int */
+                value[i] = 0.0;
+                continue;
+            }
+            {
+                /* co-simulation: the states of its closed-form history (cc_me_of_history) */
                 double dx[CC_ME_NX];
                 cc_me_state tmp;
+                const cc_me_state *st;
                 if (!k && !(k = constants(inst, "fmi3GetFloat64", &status))) return status;
-                cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, dx);
-                value[i] = dx[vr[i] == CC_VR_DER_F_INT ? CC_ME_X_F_INT : CC_ME_X_J];
+                if (inst->d.me) {
+                    st = me_state(inst, &tmp);
+                } else {
+                    cc_model_state mtmp;
+                    cc_me_of_history(k, model_state(inst, &mtmp), &tmp);
+                    st = &tmp;
+                }
+                cc_me_derivatives(k, st, inst->d.ms.u, dx);
+                if (vr[i] == CC_VR_J) dx[CC_ME_X_J] = st->x[CC_ME_X_J];
+                else if (vr[i] == CC_VR_DER_F_INT) dx[CC_ME_X_J] = dx[CC_ME_X_F_INT];
+                value[i] = dx[CC_ME_X_J];
                 if (!isfinite(value[i]))
                     FAIL(inst, "fmi3GetFloat64: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
                          variable_name(vr[i]));

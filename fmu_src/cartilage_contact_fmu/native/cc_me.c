@@ -179,6 +179,20 @@ void cc_me_jacobian(const cc_constants *c, const cc_me_state *s, double u, cc_va
 
 #endif
 
+void cc_me_of_history(const cc_constants *c, const cc_model_state *ms, cc_me_state *s) {
+#if CC_APPROACH_MODEL
+    const double p0_end = cc_p0(c, cc_approach_Y(c, ms->hist.delta0_end));
+    s->u_max = ms->hist.delta0_max;
+#else
+    const double p0_end = ms->hist.p0_end;
+    s->u_max = ms->hist.KF_max;
+#endif
+    s->x[CC_ME_X_F_INT] = ms->hist.F_int;
+    s->x[CC_ME_X_J] = c->chi > 0.0 ? (p0_end - ms->hist.p_centre) / c->chi : 0.0;
+    s->valid = ms->hist.valid;
+    s->invalid_warned = 0;
+}
+
 int cc_me_update(const cc_constants *c, cc_me_state *s, double u) {
     const double m = monitored(c, s, u);
     int left = 0;

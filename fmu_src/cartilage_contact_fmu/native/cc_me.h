@@ -55,6 +55,11 @@ void cc_me_jacobian(const cc_constants *c, const cc_me_state *s, double u, cc_va
  * (K F or delta0 below its largest value so far, first time), else 0. */
 int cc_me_update(const cc_constants *c, cc_me_state *s, double u);
 
+/* The Model Exchange states of a co-simulation history (for reading J, der(F_int), der(J) in
+ * co-simulation): F_int itself, J = (p0 - P_c)/chi of the closed form's history at its last
+ * instant (0 when chi = 0, where J has no effect), the running maximum and the validity. */
+void cc_me_of_history(const cc_constants *c, const cc_model_state *ms, cc_me_state *s);
+
 /* What is wrong with a Model Exchange state (flags, non-finite numbers), or NULL. */
 const char *cc_me_state_problem(const cc_me_state *s);
 
