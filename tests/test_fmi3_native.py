@@ -273,6 +273,18 @@ def test_extrapolated_load_overflow_refused(fmi3):
         assert "the extrapolated load F + der(F) h" in inst.messages() and "-inf" in inst.messages()
     finally:
         inst.close()
+    inst = Instance(fmi3["force"], "cs")
+    try:  # a held load whose integral overflows: refused by the model, named as fmi3DoStep's error
+        inst.fmu.enterInitializationMode(startTime=0.0)
+        inst.fmu.exitInitializationMode()
+        inst.set(F=1e308)
+        with pytest.raises(FMICallException):
+            inst.fmu.doStep(0.0, 1e10)
+        log = inst.messages()
+        assert "fmi3DoStep: load F = 1e+308 N over 10000000000.0 s leaves the floating-point range" in log, log
+        assert "fmi2" not in log, log
+    finally:
+        inst.close()
 
 
 # -- partial derivatives ------------------------------------------------------------------------------

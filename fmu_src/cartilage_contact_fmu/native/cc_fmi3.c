@@ -1549,7 +1549,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     {
         const int failed = cc_slave_step(&inst->field, &d->c, &d->ms, &d->set, t, h, &rep);
         status = log_warnings(inst, &rep);
-        if (failed) FAIL(inst, "%s", rep.error);
+        /* the model files name the FMI 2.0 function in their messages: this is fmi3DoStep */
+        if (failed) FAIL(inst, "%s%s", strncmp(rep.error, "fmi2DoStep: ", 12) ? "" : "fmi3DoStep: ",
+                         strncmp(rep.error, "fmi2DoStep: ", 12) ? rep.error : rep.error + 12);
     }
     d->time = t + h;
     *lastSuccessfulTime = d->time;
