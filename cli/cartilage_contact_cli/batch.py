@@ -330,15 +330,15 @@ def run_study(study: Study, options: BatchOptions, sets=None, log: Callable[[str
     data = fmu_path.read_bytes()
     digest = digest_of(data)
     runs = study.runs(digest, sets)
-    for metric in study.metrics:
-        if metric.stat == "at":
-            for rec in study.records:
-                if metric.time > rec.stop:
-                    from .study import line_of  # noqa: PLC0415
+    from .study import line_of  # noqa: PLC0415
 
+    for metric in study.metrics:
+        for key, when in (("time", metric.time), ("from", metric.start)):
+            for rec in study.records:
+                if when is not None and when > rec.stop * (1.0 + 1e-12):
                     raise InputError(
-                        f"{line_of(study, 'metrics', metric.name, 'time')}: [metrics] {metric.name}: time = "
-                        f"{metric.time:g} s is past the end of the load record {rec.name!r} ({rec.stop:g} s)"
+                        f"{line_of(study, 'metrics', metric.name, key)}: [metrics] {metric.name}: {key} = "
+                        f"{when:g} s is past the end of the load record {rec.name!r} ({rec.stop:g} s)"
                     )
     out = options.out
     if out.exists() and not out.is_dir():
@@ -397,10 +397,9 @@ def _run_serial(todo, study, records, data, digest, store, bar, out) -> None:
     register_fmu(data, folder)
     try:
         for run in todo:
-            with deferred_signals():  # Ctrl-C between two FMU calls, never inside one
-                result = run_task(digest, records[run.record], _payload(run, study))
-            store.add(result)
-            bar.update()
+            with deferred_signals():  # Ctrl-C between two FMU calls, never inside one; the run is kept
+                store.add(run_task(digest, records[run.record], _payload(run, study)))
+                bar.update()
     finally:
         free_runners()
         _FMUS.pop(digest, None)
@@ -421,7 +420,7 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
     cluster = None
     if options.scheduler:
         try:
-            client = Client(options.scheduler, timeout="20s")
+            client = Client(options.scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler {options.scheduler!r}: cannot connect ({exc})") from None
         where = f"Dask scheduler {options.scheduler}"
@@ -431,6 +430,7 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
         client = Client(cluster)
         where = f"Dask LocalCluster, {plural(workers, 'worker process', 'worker processes')}"
     futures = []
+    plugin = FMUPlugin(data)
     try:
         nworkers = len(client.scheduler_info(n_workers=-1)["workers"])
         if nworkers == 0:
@@ -438,7 +438,6 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
             nworkers = len(client.scheduler_info(n_workers=-1)["workers"])
         if options.scheduler:
             where += f", {plural(nworkers, 'worker')}"
-        plugin = FMUPlugin(data)
         client.register_plugin(plugin, name=plugin.name)
         scattered = {key: client.scatter(rec, broadcast=True, hash=False) for key, rec in records.items()}
         session = store.session
@@ -475,6 +474,11 @@ def _run_dask(todo, study, records, data, digest, store, bar, options: BatchOpti
             raise
     finally:
         try:
+            if options.scheduler:
+                try:  # the FMU leaves the cluster's workers with this study
+                    client.unregister_worker_plugin(plugin.name)
+                except Exception:  # noqa: BLE001 (best effort: the plugin may not be there)
+                    pass
             client.close(timeout=10)
         finally:
             if cluster is not None:
