@@ -362,6 +362,14 @@ def test_failed_runs_recorded_with_their_message(tmp_path, fmus):
     assert math.isnan(t["peak"][2]) and t["peak"][0] > 0.0
     c = constants({**{k: t[k][0] for k in t if k.startswith("body") or k == "psi"}})
     assert_allclose(t["peak"][0], state(1000.0, c)["p0"], rtol=1e-12, err_msg="peak p_max = p0 at the first point")
+    # kept as failed on a second call; --retry-failed runs the FMU's refusal again (the bad set is refused anew)
+    again = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["native"]).parent)
+    assert "4 runs: 0 computed now" in again.stdout, again.stdout
+    retry = _cli(
+        tmp_path, "batch", "study.toml", "--serial", "--retry-failed", "--fmu-dir", Path(fmus["native"]).parent
+    )
+    assert "4 runs: 1 computed now" in retry.stdout, retry.stdout
+    assert _table(tmp_path / "study_results")["error"] == t["error"]
 
 
 def test_metric_statistics_against_hand_values():
@@ -466,3 +474,44 @@ def test_bad_study_file_exit_2(tmp_path, capsys, text, line, rule, hint):
         assert hint in err, err
     assert "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+APPROACH = """
+[study]
+fmu = "native"
+input = "approach"
+dt = 0.5
+params = "knee_medial"
+set = { "both.k" = 0.0 }
+
+[grid]
+"both.mu_s" = [0.3e6, 0.6e6]
+
+[[loads]]
+name = "pressed"
+shape = "step"
+value = 4e-4
+duration = 2
+
+[metrics]
+final_load = { output = "F", stat = "final" }
+peak_pressure = { output = "p_max", stat = "max" }
+"""
+
+
+def test_approach_input_study(tmp_path, fmus):
+    """``input = "approach"``: the record is delta0 [m] and F an output.  With k = 0
+    (elastic) a held approach gives ``a^2 = 8 delta0 / (1/R1 + s^2/R2)`` (eq. 2.3Ph)
+    and ``F = C a^6`` (eq. 2.7Phb) for every row's parameters."""
+    (tmp_path / "study.toml").write_text(APPROACH, encoding="utf-8")
+    dry = _cli(tmp_path, "batch", "study.toml", "--dry-run")
+    assert dry.returncode == 0 and "approach_native FMU" in dry.stdout and "2 runs" in dry.stdout, dry.stdout
+    proc = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["approach_native"]).parent)
+    assert proc.returncode == 0, proc.stderr
+    t = _table(tmp_path / "study_results")
+    assert t["status"] == ["ok", "ok"] and t["body1.mu_s"] == [0.3e6, 0.6e6]
+    for i in range(2):
+        c = constants({k: t[k][i] for k in t if k.startswith("body") or k == "psi"})
+        a2 = 8.0 * 4e-4 / (1.0 / c["R1"] + c["s"] ** 2 / c["R2"])
+        assert_allclose(t["final_load"][i], c["C"] * a2**3, rtol=1e-10, err_msg=f"row {i}: F = C a^6")
+    assert_allclose(t["final_load"][1] / t["final_load"][0], 2.0, rtol=1e-12, err_msg="F proportional to m")
