@@ -304,6 +304,8 @@ def _local_cluster(workers: int):
             dashboard_address=None,
             silence_logs=logging.ERROR,
             host="127.0.0.1",
+            # no dashboard; the scheduler's HTTP server (health checks) on a free port, not 8787
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
         )
     finally:
         signal.signal(signal.SIGINT, previous)

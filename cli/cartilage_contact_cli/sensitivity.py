@@ -101,7 +101,7 @@ def plot_indices(rows: list[dict], names: tuple[str, ...], path: Path, title: st
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=8, loc="upper left")
-    fig.suptitle(f"{title}\nSobol indices, bars: {100 * confidence:g} % confidence intervals", fontsize=10)
+    fig.suptitle(f"{title}\nSobol indices; error bars: {100 * confidence:g} % confidence intervals", fontsize=10)
     fig.tight_layout()
     tmp = path.with_name(f".{path.name}.tmp.png")
     try:
