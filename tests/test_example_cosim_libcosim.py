@@ -90,11 +90,12 @@ def mass_fmu(tmp_path_factory) -> Path:
     return example.build_femur_mass_fmu(tmp_path_factory.mktemp("femur_mass"))
 
 
-@pytest.fixture(scope="module", params=["CartilageContactApproach.fmu", "CartilageContactApproachNative.fmu"])
+@pytest.fixture(scope="module", params=["approach_python", "approach_native"])
 def approach_fmu(fmus, request) -> Path:
-    by_name = {Path(p).name: Path(p) for p in fmus.values()}
-    assert request.param in by_name, f"build_all built no {request.param}: {sorted(by_name)}"
-    return by_name[request.param]
+    """The FMI 2.0 approach FMUs (libcosim loads FMI 2.0; build_all also writes FMI 3.0 FMUs
+    of the same file name under fmi3/)."""
+    assert request.param in fmus, f"build_all built no {request.param}: {sorted(fmus)}"
+    return Path(fmus[request.param])
 
 
 @pytest.fixture(scope="module")
@@ -197,7 +198,7 @@ def test_stability_limits(approach_fmu, mass_fmu, full_ref):
 def test_tables_and_figure(fmus, mass_fmu, tmp_path):
     from cli_support import png_size
 
-    (approach_fmu,) = [Path(p) for p in fmus.values() if Path(p).name == "CartilageContactApproachNative.fmu"]
+    approach_fmu = Path(fmus["approach_native"])
     ref = example.reference()
     rows = example.study(approach_fmu, mass_fmu, ref, divisors=(500, 160, 64))
     lines = example.summary(rows, ref)
