@@ -300,8 +300,7 @@ def _distribution(ctx: _Ctx, path: tuple, spec: object) -> Distribution:
         raise ctx.error(path, f"missing key 'dist' ({', '.join(DIST_KEYS)})")
     kind = _str(ctx, (*path, "dist"), spec["dist"], tuple(DIST_KEYS))
     allowed = DIST_KEYS[kind]
-    required = allowed[:3] if kind in ("uniform", "loguniform") else allowed[:3]
-    _keys(ctx, path, spec, allowed, required)
+    _keys(ctx, path, spec, allowed, allowed[:3])
     vals = {k: _real(ctx, (*path, k), spec[k]) for k in allowed[1:] if k in spec}
     low, high = vals.get("min", -math.inf), vals.get("max", math.inf)
     if "min" in vals and "max" in vals and not low < high:
@@ -946,7 +945,7 @@ def load_study(path: str | Path) -> Study:
     sample = {n: _distribution(ctx, kp, v) for n, (v, kp) in sample_flat.items()}
     if sample and "samples" not in study:
         raise ctx.error(("study",), "[sample] needs samples = N (the number of draws) in [study]")
-    samples = _int(ctx, ("study", "samples"), study.get("samples", 0), 0, MAX_RUNS) if sample else 0
+    samples = _int(ctx, ("study", "samples"), study.get("samples", 0), 1, MAX_RUNS) if sample else 0
     if not sample and "samples" in study:
         raise ctx.error(("study", "samples"), "samples = N without a [sample] table to draw from")
 
