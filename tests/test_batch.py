@@ -515,3 +515,21 @@ def test_approach_input_study(tmp_path, fmus):
         a2 = 8.0 * 4e-4 / (1.0 / c["R1"] + c["s"] ** 2 / c["R2"])
         assert_allclose(t["final_load"][i], c["C"] * a2**3, rtol=1e-10, err_msg=f"row {i}: F = C a^6")
     assert_allclose(t["final_load"][1] / t["final_load"][0], 2.0, rtol=1e-12, err_msg="F proportional to m")
+
+
+def test_fmu_built_once_into_the_cache(cli, cli_cache, tmp_path):
+    """Without --fmu-dir the FMU is built into the cache once (FMI 2.0, the kind the
+    study names), and taken from there by the next command."""
+    (tmp_path / "tiny.toml").write_text(
+        "[study]\ndt = 1\n[[loads]]\nshape = 'ramp'\nvalue = 500\nrise_time = 2\nduration = 2\n"
+        "[metrics]\nfinal = { output = 'delta0', stat = 'final' }\n",
+        encoding="utf-8",
+    )
+    first = cli("batch", "tiny.toml", "--serial")
+    assert first.returncode == 0, first.stderr
+    assert "building the python FMU" in first.stderr
+    built = list(Path(cli_cache).rglob("batch/CartilageContact.fmu"))
+    assert len(built) == 1
+    second = cli("batch", "tiny.toml", "--serial", "--out", "again")
+    assert second.returncode == 0 and "building" not in second.stderr, second.stderr
+    assert _table(tmp_path / "again")["final"] == _table(tmp_path / "tiny_results")["final"]

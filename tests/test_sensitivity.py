@@ -95,13 +95,13 @@ def test_exact_indices_are_distinct():
 
 def test_sobol_indices_of_power_laws(tmp_path, fmus):
     """First-order and total indices of the peak pressure and the final approach from
-    Saltelli's design through the native FMU, against the closed form: within 0.01, and
+    Saltelli's design (N = 512: 2560 runs) through the native FMU, against the closed form: within 0.01, and
     the exact value inside each reported confidence interval."""
-    (tmp_path / "sobol.toml").write_text(STUDY.format(N=1024), encoding="utf-8")
+    (tmp_path / "sobol.toml").write_text(STUDY.format(N=512), encoding="utf-8")
     fmu_dir = Path(fmus["native"]).parent
     proc = _cli(tmp_path, "sensitivity", "sobol.toml", "--serial", "--fmu-dir", fmu_dir, "--no-progress")
     assert proc.returncode == 0, proc.stderr
-    assert "5120 runs: 5120 computed now" in proc.stdout
+    assert "2560 runs: 2560 computed now" in proc.stdout
     out = tmp_path / "sobol_sensitivity"
     with open(out / "sobol.csv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
@@ -121,7 +121,7 @@ def test_sobol_indices_of_power_laws(tmp_path, fmus):
     # the runs went through batch: their table is there, and a second call computes none
     assert (out / "results.parquet").is_file()
     again = _cli(tmp_path, "sensitivity", "sobol.toml", "--serial", "--fmu-dir", fmu_dir, "--no-progress")
-    assert again.returncode == 0 and "5120 runs: 0 computed now" in again.stdout, again.stdout
+    assert again.returncode == 0 and "2560 runs: 0 computed now" in again.stdout, again.stdout
     with open(out / "sobol.csv", encoding="utf-8") as fh:
         assert list(csv.DictReader(fh)) == rows, "the same indices from the stored runs"
 

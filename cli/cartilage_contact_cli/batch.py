@@ -75,7 +75,8 @@ def ensure_study_fmu(kind: str, fmu_dir: Path | None = None, log: Callable[[str]
         return path
     from .simulate import _source_hash, cache_root  # noqa: PLC0415
 
-    folder = cache_root() / _source_hash()
+    # a folder of its own in the cache of simulate (keyed by the sources' hash): FMI 2.0 FMUs only
+    folder = cache_root() / _source_hash() / "batch"
     path = folder / name
     if path.is_file():
         return path
@@ -84,8 +85,8 @@ def ensure_study_fmu(kind: str, fmu_dir: Path | None = None, log: Callable[[str]
 
     if log:
         log(f"building the {kind} FMU into {folder}")
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=folder.parent, prefix=".build-") as tmp:
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
         try:
             if kind == "python":
                 built = {"python": build.build_python_fmu(tmp)}
@@ -97,11 +98,9 @@ def ensure_study_fmu(kind: str, fmu_dir: Path | None = None, log: Callable[[str]
             raise BuildError(f"cannot build the {kind} FMU here: {exc}") from None
         if kind not in built:
             raise InputError(f"this checkout builds no {kind} FMU (build_all gave: {', '.join(built)})")
-        folder.mkdir(exist_ok=True)
-        for fmu in built.values():  # the FMI 3.0 FMUs keep their fmi3/ folder (the same file names)
-            dest = folder / Path(fmu).relative_to(tmp)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(fmu, dest)
+        for other, file in FMU_FILES.items():
+            if other in built:
+                os.replace(built[other], folder / file)
     return path
 
 
@@ -327,6 +326,11 @@ def run_study(study: Study, options: BatchOptions, sets=None, log: Callable[[str
     """
     log = log or (lambda m: print(m, file=sys.stderr))
     fmu_path = ensure_study_fmu(study.kind, options.fmu_dir, log)
+    from fmpy import read_model_description  # noqa: PLC0415
+
+    version = read_model_description(str(fmu_path)).fmiVersion
+    if version != "2.0":
+        raise InputError(f"{fmu_path}: an FMI {version} FMU; batch runs FMI 2.0 co-simulation FMUs")
     from .batch_worker import digest_of  # noqa: PLC0415
 
     data = fmu_path.read_bytes()
