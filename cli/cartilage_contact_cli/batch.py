@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BuildError, InputError, plural
+from .outfiles import Terminated
 from .study import Run, Study, load_study
 
 __all__ = [
@@ -376,7 +377,7 @@ def run_study(study: Study, options: BatchOptions, sets=None, log: Callable[[str
             _run_serial(todo, study, records, data, digest, store, bar, out)
         else:
             outcome.where = _run_dask(todo, study, records, data, digest, store, bar, options)
-    except BaseException:
+    except (KeyboardInterrupt, Terminated):
         outcome.interrupted = True
         raise
     finally:
