@@ -296,14 +296,23 @@ def _closed_form_partials(KF: float, c, eps: float = 1e-6) -> dict[str, float]:
     return {k: (up[k] - down[k]) / (2 * eps * KF) for k in ("a", "b", "delta0", "contact_area", "p0")}
 
 
-@pytest.mark.parametrize("kind", ["cs", "me"])
-def test_directional_and_adjoint_derivatives_force(kind, fmi3):
-    inst = Instance(fmi3["force"], kind)
+@pytest.mark.parametrize("kind", ["cs", "me", "me-fmi2"])
+def test_directional_and_adjoint_derivatives_force(kind, fmi3, fmus):
+    """Against central differences of the paper's closed form in K F (the outputs depend on F and
+    F_int through K F = F + chi F_int, p_max and der(J) also on J); FMI 2.0 Model Exchange too
+    (no adjoint there)."""
+    fmi2 = kind == "me-fmi2"
+    kind = "me" if fmi2 else kind
+    inst = Instance(str(fmus["native"]) if fmi2 else fmi3["force"], kind)
     try:
         fmu, vr = inst.fmu, inst.vr
         p = parameters(inst.md)
         c = constants(p)
-        fmu.enterInitializationMode(startTime=0.0)
+        if fmi2:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+        else:
+            fmu.enterInitializationMode(startTime=0.0)
         inst.set(F=500.0)
         fmu.exitInitializationMode()
         if kind == "cs":
@@ -311,7 +320,7 @@ def test_directional_and_adjoint_derivatives_force(kind, fmi3):
             inst.set(F=700.0)
             knowns = ["F"]
         else:
-            fmu.updateDiscreteStates()
+            fmu.newDiscreteStates() if fmi2 else fmu.updateDiscreteStates()
             fmu.enterContinuousTimeMode()
             fmu.setContinuousStates(np.ctypeslib.as_ctypes(np.array([3.0e5, 2.0e9])), 2)
             inst.set(F=700.0)
@@ -337,6 +346,8 @@ def test_directional_and_adjoint_derivatives_force(kind, fmi3):
             ]
         ).T
         np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-30, err_msg=f"{kind}: directional derivatives")
+        if fmi2:
+            return
         adj = np.array(
             [fmu.getAdjointDerivative([vr[u]], [vr[k] for k in knowns], [1.0], len(knowns)) for u in unknowns]
         )
