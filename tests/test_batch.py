@@ -108,6 +108,24 @@ def _cli(cwd: Path, *args, timeout: float = 180.0, **kw) -> subprocess.Completed
     )
 
 
+@pytest.fixture
+def run_main(monkeypatch, capsys):
+    """``run_main(cwd, *args)``: the command line in this process (no interpreter start),
+    with ``returncode``, ``stdout`` and ``stderr`` as a subprocess gives them."""
+    from types import SimpleNamespace
+
+    from cartilage_contact_cli import main
+
+    def run(cwd: Path, *args) -> SimpleNamespace:
+        monkeypatch.chdir(cwd)
+        capsys.readouterr()
+        code = main([str(a) for a in args])
+        captured = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=captured.out, stderr=captured.err)
+
+    return run
+
+
 def test_serial_table_against_closed_form(serial):
     """The step record's final approach and area are the closed form's (loading only:
     K F = F (1 + chi T)) for the parameters each row reports; the draws lie in their
@@ -272,7 +290,7 @@ def _store_rows(out: Path) -> list[dict]:
     return rows
 
 
-def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus):
+def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus, run_main):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a run on a
     LocalCluster: exit 130, the completed runs kept; the same command again computes
     only the others (the rows the second session wrote: the missing runs, each once)."""
@@ -299,7 +317,7 @@ def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus):
     assert 0 < n1 < 12, f"{n1} runs before the interrupt: the test needs an interrupt in the middle"
     assert not (out / "results.parquet").exists()
 
-    again = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", fmu_dir, "--out", out, "--no-progress")
+    again = run_main(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", fmu_dir, "--out", out, "--no-progress")
     assert again.returncode == 0, again.stderr
     rows = _store_rows(out)
     sessions = {r["session"] for r in rows}
@@ -317,7 +335,7 @@ def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus):
         if rid in by_id:
             assert peak == by_id[rid]["metric.peak"]
     # a third time: nothing left to compute
-    third = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", fmu_dir, "--out", out, "--no-progress")
+    third = run_main(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", fmu_dir, "--out", out, "--no-progress")
     assert third.returncode == 0 and "12 runs: 0 computed now" in third.stdout, third.stdout
     assert len(_store_rows(out)) == 12
 
@@ -345,13 +363,13 @@ peak = { output = "p_max", stat = "max" }
 """
 
 
-def test_failed_runs_recorded_with_their_message(tmp_path, fmus):
+def test_failed_runs_recorded_with_their_message(tmp_path, fmus, run_main):
     """A parameter set the model refuses (body2.R2 = -0.01 makes the gap close) and an
     FMU that refuses a step (closed_form_only with stop_when_invalid, a falling load)
     are recorded as failed with their messages; the other runs go on."""
     (tmp_path / "study.toml").write_text(FAILING, encoding="utf-8")
     (tmp_path / "drop.csv").write_text("time,F\n0,1000\n1,1000\n1,300\n3,300\n", encoding="utf-8")
-    proc = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["native"]).parent)
+    proc = run_main(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["native"]).parent)
     assert proc.returncode == 0, proc.stderr
     assert "3 runs failed" in proc.stderr
     t = _table(tmp_path / "study_results")
@@ -363,9 +381,9 @@ def test_failed_runs_recorded_with_their_message(tmp_path, fmus):
     c = constants({**{k: t[k][0] for k in t if k.startswith("body") or k == "psi"}})
     assert_allclose(t["peak"][0], state(1000.0, c)["p0"], rtol=1e-12, err_msg="peak p_max = p0 at the first point")
     # kept as failed on a second call; --retry-failed runs the FMU's refusal again (the bad set is refused anew)
-    again = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["native"]).parent)
+    again = run_main(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["native"]).parent)
     assert "4 runs: 0 computed now" in again.stdout, again.stdout
-    retry = _cli(
+    retry = run_main(
         tmp_path, "batch", "study.toml", "--serial", "--retry-failed", "--fmu-dir", Path(fmus["native"]).parent
     )
     assert "4 runs: 1 computed now" in retry.stdout, retry.stdout
@@ -499,14 +517,14 @@ peak_pressure = { output = "p_max", stat = "max" }
 """
 
 
-def test_approach_input_study(tmp_path, fmus):
+def test_approach_input_study(tmp_path, fmus, run_main):
     """``input = "approach"``: the record is delta0 [m] and F an output.  With k = 0
     (elastic) a held approach gives ``a^2 = 8 delta0 / (1/R1 + s^2/R2)`` (eq. 2.3Ph)
     and ``F = C a^6`` (eq. 2.7Phb) for every row's parameters."""
     (tmp_path / "study.toml").write_text(APPROACH, encoding="utf-8")
-    dry = _cli(tmp_path, "batch", "study.toml", "--dry-run")
+    dry = run_main(tmp_path, "batch", "study.toml", "--dry-run")
     assert dry.returncode == 0 and "approach_native FMU" in dry.stdout and "2 runs" in dry.stdout, dry.stdout
-    proc = _cli(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["approach_native"]).parent)
+    proc = run_main(tmp_path, "batch", "study.toml", "--serial", "--fmu-dir", Path(fmus["approach_native"]).parent)
     assert proc.returncode == 0, proc.stderr
     t = _table(tmp_path / "study_results")
     assert t["status"] == ["ok", "ok"] and t["body1.mu_s"] == [0.3e6, 0.6e6]

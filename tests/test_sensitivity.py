@@ -83,6 +83,24 @@ def _cli(cwd: Path, *args) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.fixture
+def run_main(monkeypatch, capsys):
+    """``run_main(cwd, *args)``: the command line in this process (no interpreter start),
+    with ``returncode``, ``stdout`` and ``stderr`` as a subprocess gives them."""
+    from types import SimpleNamespace
+
+    from cartilage_contact_cli import main
+
+    def run(cwd: Path, *args) -> SimpleNamespace:
+        monkeypatch.chdir(cwd)
+        capsys.readouterr()
+        code = main([str(a) for a in args])
+        captured = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=captured.out, stderr=captured.err)
+
+    return run
+
+
 def test_exact_indices_are_distinct():
     """The check below can tell the quantities apart: their exact indices differ by
     far more than its tolerance (a swapped column would fail)."""
@@ -93,7 +111,7 @@ def test_exact_indices_are_distinct():
     assert np.min(np.diff(np.sort(S1))) > 0.1
 
 
-def test_sobol_indices_of_power_laws(tmp_path, fmus):
+def test_sobol_indices_of_power_laws(tmp_path, fmus, run_main):
     """First-order and total indices of the peak pressure and the final approach from
     Saltelli's design (N = 512: 2560 runs) through the native FMU, against the closed form: within 0.01, and
     the exact value inside each reported confidence interval."""
@@ -120,7 +138,7 @@ def test_sobol_indices_of_power_laws(tmp_path, fmus):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     # the runs went through batch: their table is there, and a second call computes none
     assert (out / "results.parquet").is_file()
-    again = _cli(tmp_path, "sensitivity", "sobol.toml", "--serial", "--fmu-dir", fmu_dir, "--no-progress")
+    again = run_main(tmp_path, "sensitivity", "sobol.toml", "--serial", "--fmu-dir", fmu_dir, "--no-progress")
     assert again.returncode == 0 and "2560 runs: 0 computed now" in again.stdout, again.stdout
     with open(out / "sobol.csv", encoding="utf-8") as fh:
         assert list(csv.DictReader(fh)) == rows, "the same indices from the stored runs"
