@@ -275,7 +275,7 @@ params = "knee_lateral"
 shape = "gait"
 body_weight = 735.75
 period = 1.1
-duration = 11
+duration = 66  # runs of about 0.3 s: the interrupt lands while most are still to come
 
 [metrics]
 peak = { output = "p_max", stat = "max" }
