@@ -13,6 +13,7 @@ import numpy as np
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (
     FMU2Model,
+    FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -40,7 +41,7 @@ def parameters(md) -> dict[str, float]:
 
 
 class Instance:
-    """An fmpy instance of an FMU (FMI 3.0 CS or ME, FMI 2.0 ME) with its log, by variable name."""
+    """An fmpy instance of an FMU (FMI 3.0 or 2.0, CS or ME) with its log, by variable name."""
 
     def __init__(self, path, kind: str, logging: bool = False):
         self.md = read_model_description(str(path))
@@ -48,7 +49,7 @@ class Instance:
         self.unzip = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="cc_fmi3_test_"))
         self.log: list[tuple[int, str]] = []
         self.fmi3 = self.md.fmiVersion.startswith("3")
-        cls = {"cs": FMU3Slave, "me": FMU3Model if self.fmi3 else FMU2Model}[kind]
+        cls = {"cs": FMU3Slave if self.fmi3 else FMU2Slave, "me": FMU3Model if self.fmi3 else FMU2Model}[kind]
         model = self.md.coSimulation if kind == "cs" else self.md.modelExchange
         self.fmu = cls(
             guid=self.md.guid,
