@@ -86,6 +86,7 @@ def test_validate_fmu_is_clean_and_the_interface_is_the_pythonfmu_fmus(fmus, nat
     ]
     assert md.buildConfigurations[0].sourceFileSets[0].sourceFiles == [
         "cc_fmi2.c",
+        "cc_layer.c",
         "cc_approach.c",
         "cc_model.c",
         "cc_field.c",

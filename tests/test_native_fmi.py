@@ -48,6 +48,7 @@ def test_same_interface_as_the_pythonfmu_fmu(fmus):
     ]
     assert native.buildConfigurations[0].sourceFileSets[0].sourceFiles == [
         "cc_fmi2.c",
+        "cc_layer.c",
         "cc_force.c",
         "cc_model.c",
         "cc_field.c",

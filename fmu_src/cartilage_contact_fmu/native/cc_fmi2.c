@@ -39,9 +39,7 @@
 
 #include "fmi2Functions.h"
 
-#include "cc_me.h"
-#include "cc_me_interface.h"
-#include "cc_slave.h"
+#include "cc_layer.h"
 
 /* ------------------------------------------------------------------------ */
 /* Instance data                                                              */
@@ -68,22 +66,6 @@ enum {
  * this FMU never enters stepInProgress or stepFailed) */
 #define MASK_STATUS (ST_STEP_COMPLETE | ST_TERMINATED)
 
-/* Everything an FMU state holds: the whole internal state (with the field arrays I, P of
- * cc_field when ms.fs.nodes > 0). */
-typedef struct {
-    int machine;                 /* ST_* */
-    int me;                      /* 1: a Model Exchange instance, 0: co-simulation */
-    double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
-    cc_settings set;             /* closed_form_only, stop_when_invalid */
-    int history_nodes;
-    double start_time;
-    double time; /* co-simulation: the end of the last step; Model Exchange: fmi2SetTime's [s] */
-    int initialized;
-    cc_constants c;
-    cc_model_state ms; /* the input, its derivative and the model's history (cc_slave.h) */
-    cc_me_state mes;   /* the Model Exchange states (cc_me.h) */
-} cc_data;
-
 typedef struct {
     cc_data d;
     fmi2CallbackFunctions cb;
@@ -100,27 +82,18 @@ typedef struct {
     cc_field field;
 } cc_instance;
 
-/* An FMU state object: the cc_data, then I[d.ms.fs.nodes] and P[d.ms.fs.nodes]. */
-typedef struct {
-    cc_data d;
-    double arrays[];
-} cc_state;
-
-static size_t state_object_bytes(int nodes) { return offsetof(cc_state, arrays) + 2 * (size_t)nodes * sizeof(double); }
-
 /* Serialized FMU state, format version 5 (little-endian):
  *   bytes  0..7   magic "CCNATIVE" (force model), "CCAPPRCH" (approach model)
- *          8..11  format version (4)
+ *          8..11  format version (5)
  *         12..15  payload size (the bytes after this 24-byte header)
  *         16..23  FNV-1a 64-bit checksum of the payload (two 32-bit words)
  *   payload: sizeof(cc_data) (32 bits), N = fs.nodes (32 bits), the cc_data bytes, I[N], P[N]
  * i.e. 32 + sizeof(cc_data) + 16 N bytes.  Version 2 (before the history field) had the cc_data
  * bytes alone as payload; version 3 the cc_data of the force model before the split into an FMI
- * layer and model files; version 4 the cc_data before Model Exchange. */
+ * layer and model files; version 4 the cc_data before Model Exchange.  Written and read by
+ * cc_layer.c (cc_blob_write, cc_blob_read), shared with the FMI 3.0 layer. */
 static const char cc_state_magic[8] = CC_STATE_MAGIC;
 #define CC_STATE_VERSION 5u
-#define CC_STATE_HEADER 24u
-#define CC_STATE_PREFIX 8u /* sizeof(cc_data) and N at the start of the payload */
 
 /* ------------------------------------------------------------------------ */
 /* Logging                                                                    */
@@ -234,79 +207,11 @@ static int field_memory(cc_instance *inst, int n) {
     return 0;
 }
 
-/* Is the history field run with these settings? (ContactHistory: not closed_form_only, chi > 0;
- * co-simulation only) */
-static int runs_field(const cc_data *d) { return !d->me && !d->set.closed_form_only && d->c.chi > 0.0; }
-
-void cc_warn(cc_report *r, const char *fmt, ...) {
-    va_list ap;
-    if (r->n_warnings >= CC_MAX_WARNINGS) return;
-    va_start(ap, fmt);
-    vsnprintf(r->warning[r->n_warnings++], sizeof r->warning[0], fmt, ap);
-    va_end(ap);
-}
-
-int cc_error(cc_report *r, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(r->error, sizeof r->error, fmt, ap);
-    va_end(ap);
-    return 1;
-}
-
 /* log the warnings of a report; fmi2Warning if there was one */
 static fmi2Status log_warnings(cc_instance *inst, const cc_report *r) {
     int i;
     for (i = 0; i < r->n_warnings; i++) cc_log(inst, fmi2Warning, "%s", r->warning[i]);
     return r->n_warnings > 0 ? fmi2Warning : fmi2OK;
-}
-
-static void set_start_values(cc_data *d, int me) {
-    memset(d, 0, sizeof *d);
-    d->machine = ST_INSTANTIATED;
-    d->me = me;
-    d->par[CC_BODY1_R1] = CC_START_BODY1_R1;
-    d->par[CC_BODY1_R2] = CC_START_BODY1_R2;
-    d->par[CC_BODY2_R1] = CC_START_BODY2_R1;
-    d->par[CC_BODY2_R2] = CC_START_BODY2_R2;
-    d->par[CC_BODY1_H] = CC_START_BODY1_H;
-    d->par[CC_BODY2_H] = CC_START_BODY2_H;
-    d->par[CC_BODY1_MU_S] = CC_START_BODY1_MU_S;
-    d->par[CC_BODY2_MU_S] = CC_START_BODY2_MU_S;
-    d->par[CC_BODY1_K] = CC_START_BODY1_K;
-    d->par[CC_BODY2_K] = CC_START_BODY2_K;
-    d->par[CC_PSI] = CC_START_PSI;
-    d->set.stop_when_invalid = CC_START_STOP_WHEN_INVALID;
-    d->set.closed_form_only = CC_START_CLOSED_FORM_ONLY;
-    d->history_nodes = CC_START_HISTORY_NODES;
-    d->ms.u = CC_START_INPUT;
-    d->ms.dudt = 0.0;
-    cc_slave_start(NULL, 0, 0.0, &d->ms);
-    cc_me_start(&d->mes);
-}
-
-/* value reference -> index in cc_data.par, or -1 */
-static int parameter_index(fmi2ValueReference vr) {
-    switch (vr) {
-    case CC_VR_BODY1_R1: return CC_BODY1_R1;
-    case CC_VR_BODY1_R2: return CC_BODY1_R2;
-    case CC_VR_BODY2_R1: return CC_BODY2_R1;
-    case CC_VR_BODY2_R2: return CC_BODY2_R2;
-    case CC_VR_BODY1_H: return CC_BODY1_H;
-    case CC_VR_BODY2_H: return CC_BODY2_H;
-    case CC_VR_BODY1_MU_S: return CC_BODY1_MU_S;
-    case CC_VR_BODY2_MU_S: return CC_BODY2_MU_S;
-    case CC_VR_BODY1_K: return CC_BODY1_K;
-    case CC_VR_BODY2_K: return CC_BODY2_K;
-    case CC_VR_PSI: return CC_PSI;
-    default: return -1;
-    }
-}
-
-static const char *variable_name(fmi2ValueReference vr) {
-    if (vr < CC_N_VARIABLES) return cc_variable_names[vr];
-    if (vr <= CC_VR_DER_J) return cc_extra_variable_names[vr - CC_N_VARIABLES]; /* J, der(F_int), der(J) */
-    return "(unknown)";
 }
 
 /* Constants to evaluate with: final after initialization, provisional before. */
@@ -327,36 +232,20 @@ static const cc_constants *constants(cc_instance *inst, const char *fname, fmi2S
 
 static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
 
-/* The model state to evaluate with: the instance's after initialization; before, the unloaded
- * history with the input set (into *tmp). */
-static const cc_model_state *model_state(const cc_instance *inst, cc_model_state *tmp) {
-    if (inst->d.initialized) return &inst->d.ms;
-    *tmp = inst->d.ms;
-    cc_slave_start(NULL, 0, inst->d.start_time, tmp);
-    return tmp;
-}
-
-/* Model Exchange: the states to evaluate with (before initialization: the start) */
-static const cc_me_state *me_state(const cc_instance *inst, cc_me_state *tmp) {
-    if (inst->d.initialized) return &inst->d.mes;
-    cc_me_start(tmp);
-    return tmp;
-}
-
 /* The outputs for the current input, cached (direct feedthrough: the field's elastic response
  * to a new input is solved here and kept for the following fmi2DoStep).  NULL after logging an
  * error and entering the error state (a field that cannot be solved: never NaN outputs). */
 static const cc_values *outputs(cc_instance *inst, const cc_constants *c, const char *fname) {
     if (!inst->out_fresh && inst->d.me) {
         cc_me_state tmp;
-        cc_me_outputs(c, me_state(inst, &tmp), inst->d.ms.u, &inst->out);
+        cc_me_outputs(c, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, &inst->out);
         inst->out_fresh = inst->d.initialized;
     }
     if (!inst->out_fresh) {
         cc_model_state tmp;
         cc_report rep;
         rep.n_warnings = 0;
-        if (cc_slave_outputs(&inst->field, c, model_state(inst, &tmp), &inst->d.set, &inst->out, &rep)) {
+        if (cc_slave_outputs(&inst->field, c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out, &rep)) {
             cc_log(inst, fmi2Error, "%s: %s", fname, rep.error);
             inst->d.machine = ST_ERROR;
             return NULL;
@@ -434,7 +323,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     strcpy(inst->name, instanceName);
     inst->logging_on = loggingOn != fmi2False;
-    set_start_values(&inst->d, fmuType == fmi2ModelExchange);
+    cc_data_start(&inst->d, ST_INSTANTIATED, fmuType == fmi2ModelExchange);
     cc_log(inst, fmi2OK, "fmi2Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created for %s", instanceName,
            fmuType == fmi2ModelExchange ? "Model Exchange" : "co-simulation");
     return inst;
@@ -519,11 +408,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     if (cc_derive(d->par, &d->c, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
     /* checked whatever the mode, like the other parameters */
     if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
-    if (field_memory(inst, runs_field(d) ? d->history_nodes : 0))
+    if (field_memory(inst, cc_runs_field(d) ? d->history_nodes : 0))
         FAIL(inst, "initialization refused: out of memory for the history field (%lu bytes, history_nodes = %d)",
              (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
     d->time = d->start_time;
-    cc_slave_start(&inst->field, runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
+    cc_slave_start(&inst->field, cc_runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
     cc_me_start(&d->mes);
     d->initialized = 1;
     d->machine = d->me ? ST_EVENT : ST_STEP_COMPLETE;
@@ -552,7 +441,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2Reset");
     field_memory(inst, 0); /* freeing cannot fail */
-    set_start_values(&inst->d, inst->d.me);
+    cc_data_start(&inst->d, ST_INSTANTIATED, inst->d.me);
     inst->prov_fresh = 0;
     mark_dirty(inst);
     return fmi2OK;
@@ -572,7 +461,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     CHECK_ARRAY(inst, nvr, vr, "fmi2GetReal", "vr[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2GetReal", "value[]");
     for (i = 0; i < nvr; i++) {
-        const int p = parameter_index(vr[i]);
+        const int p = cc_parameter_index(vr[i]);
         if (p >= 0) {
             value[i] = inst->d.par[p];
             continue;
@@ -590,27 +479,11 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 value[i] = 0.0;
                 continue;
             }
-            {
-                /* co-simulation: the states of its closed-form history (cc_me_of_history) */
-                double dx[CC_ME_NX];
-                cc_me_state tmp;
-                const cc_me_state *st;
-                if (!k && !(k = constants(inst, "fmi2GetReal", &status))) return status;
-                if (inst->d.me) {
-                    st = me_state(inst, &tmp);
-                } else {
-                    cc_model_state mtmp;
-                    cc_me_of_history(k, model_state(inst, &mtmp), &tmp);
-                    st = &tmp;
-                }
-                cc_me_derivatives(k, st, inst->d.ms.u, dx);
-                if (vr[i] == CC_VR_J) dx[CC_ME_X_J] = st->x[CC_ME_X_J];
-                else if (vr[i] == CC_VR_DER_F_INT) dx[CC_ME_X_J] = dx[CC_ME_X_F_INT];
-                value[i] = dx[CC_ME_X_J];
-                if (!isfinite(value[i]))
-                    FAIL(inst, "fmi2GetReal: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
-                         variable_name(vr[i]));
-            }
+            if (!k && !(k = constants(inst, "fmi2GetReal", &status))) return status;
+            value[i] = cc_me_variable(k, &inst->d, vr[i]); /* co-simulation: from the closed form's history */
+            if (!isfinite(value[i]))
+                FAIL(inst, "fmi2GetReal: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                     cc_variable_name(vr[i]));
             continue;
         case CC_VR_F: case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
         case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
@@ -650,7 +523,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             char r[40];
             repr(inst->d.ms.u, r);
             FAIL(inst, "fmi2GetReal: %s is not finite with " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " (" CC_INPUT_NOUN
-                       " out of floating-point range)", variable_name(vr[i]), r);
+                       " out of floating-point range)", cc_variable_name(vr[i]), r);
         }
     }
     return status;
@@ -716,7 +589,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     CHECK_ARRAY(inst, nvr, vr, "fmi2SetReal", "vr[]");
     CHECK_ARRAY(inst, nvr, value, "fmi2SetReal", "value[]");
     for (i = 0; i < nvr; i++) {
-        const int p = parameter_index(vr[i]);
+        const int p = cc_parameter_index(vr[i]);
         if (vr[i] == CC_VR_INPUT) {
             if (!isfinite(value[i])) {
                 repr(value[i], r);
@@ -736,7 +609,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         } else if ((vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') ||
                    (vr[i] >= CC_N_VARIABLES && vr[i] <= CC_VR_DER_J)) {
             FAIL(inst, "fmi2SetReal: %s (value reference %u) is not an input or a parameter: it cannot be set%s",
-                 variable_name(vr[i]), (unsigned)vr[i],
+                 cc_variable_name(vr[i]), (unsigned)vr[i],
                  vr[i] == CC_VR_F_INT || vr[i] == CC_VR_J ? " (continuous states: fmi2SetContinuousStates)" : "");
         } else {
             FAIL(inst, "fmi2SetReal: value reference %u is not a Real variable of " CC_MODEL_IDENTIFIER,
@@ -775,12 +648,12 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         if (vr[i] == CC_VR_STOP_WHEN_INVALID || vr[i] == CC_VR_CLOSED_FORM_ONLY) {
             if (!(inst->d.machine & MASK_SET_PARAMETER))
                 FAIL(inst, "fmi2SetBoolean: %s is a fixed parameter: it cannot be set in the %s state",
-                     variable_name(vr[i]), state_name(inst->d.machine));
+                     cc_variable_name(vr[i]), state_name(inst->d.machine));
             if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.set.stop_when_invalid = value[i] != fmi2False;
             else inst->d.set.closed_form_only = value[i] != fmi2False;
             mark_dirty(inst);
         } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
-            FAIL(inst, "fmi2SetBoolean: %s (value reference %u) is an output: it cannot be set", variable_name(vr[i]),
+            FAIL(inst, "fmi2SetBoolean: %s (value reference %u) is an output: it cannot be set", cc_variable_name(vr[i]),
                  (unsigned)vr[i]);
         } else {
             FAIL(inst, "fmi2SetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
@@ -818,7 +691,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
         *FMUstate = copy = NULL;
     }
     if (!copy) {
-        copy = (cc_state *)cc_alloc(inst, state_object_bytes(n));
+        copy = (cc_state *)cc_alloc(inst, cc_state_object_bytes(n));
         if (!copy) FAIL(inst, "fmi2GetFMUstate: out of memory");
     }
     copy->d = inst->d;
@@ -863,51 +736,13 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     return fmi2OK;
 }
 
-/* bytes of the serialized form of a state with n field nodes */
-static size_t serialized_bytes(int n) {
-    return CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data) + 2 * (size_t)n * sizeof(double);
-}
-
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     cc_instance *inst = (cc_instance *)c;
     CHECK_STATE(inst, ST_ANY, "fmi2SerializedFMUstateSize");
     if (!FMUstate) FAIL(inst, "fmi2SerializedFMUstateSize: argument FMUstate is NULL");
     if (!size) FAIL(inst, "fmi2SerializedFMUstateSize: argument size is NULL");
-    *size = serialized_bytes(((const cc_state *)FMUstate)->d.ms.fs.nodes);
+    *size = cc_blob_bytes(((const cc_state *)FMUstate)->d.ms.fs.nodes);
     return fmi2OK;
-}
-
-static void put_u32(fmi2Byte *p, unsigned long v) {
-    int i;
-    for (i = 0; i < 4; i++) p[i] = (fmi2Byte)((v >> (8 * i)) & 0xffu);
-}
-
-static unsigned long get_u32(const fmi2Byte *p) {
-    unsigned long v = 0;
-    int i;
-    for (i = 0; i < 4; i++) v |= (unsigned long)(unsigned char)p[i] << (8 * i);
-    return v;
-}
-
-/* FNV-1a, 64 bits, over n bytes */
-static void fnv1a64(const fmi2Byte *p, size_t n, unsigned long *lo, unsigned long *hi) {
-    unsigned long long h = 0xcbf29ce484222325ULL;
-    size_t i;
-    for (i = 0; i < n; i++) {
-        h ^= (unsigned char)p[i];
-        h *= 0x100000001b3ULL;
-    }
-    *lo = (unsigned long)(h & 0xffffffffULL);
-    *hi = (unsigned long)((h >> 32) & 0xffffffffULL);
-}
-
-static int is_flag(int v) { return v == 0 || v == 1; }
-
-static int finite_nonnegative(const double *v, int n) {
-    int j;
-    for (j = 0; j < n; j++)
-        if (!(v[j] >= 0.0 && v[j] <= DBL_MAX)) return 0;
-    return 1;
 }
 
 /* What is wrong with a deserialized state (cc_data d and its field arrays I, P), or NULL: a blob
@@ -915,109 +750,62 @@ static int finite_nonnegative(const double *v, int n) {
  * flags, non-finite numbers, constants that are not those of its parameters, a field that does
  * not belong to its settings) is refused all the same. */
 static const char *state_problem(const cc_data *d, const double *I, const double *P) {
-    const cc_field_state *fs = &d->ms.fs;
     const int running = (d->machine & (ST_RUNNING | ST_TERMINATED)) != 0;
-    const char *problem;
-    cc_constants c;
     if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
         return "machine state";
-    if (!is_flag(d->me) || (d->me ? d->machine == ST_STEP_COMPLETE : (d->machine & (ST_EVENT | ST_CONT)) != 0))
-        return "machine state";
-    if (!(is_flag(d->set.stop_when_invalid) && is_flag(d->initialized) && is_flag(d->set.closed_form_only) &&
-          is_flag(fs->has_unloaded)))
-        return "flags";
-    if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
-    if (!(isfinite(d->ms.u) && isfinite(d->ms.dudt) && isfinite(d->start_time) && isfinite(d->time)))
-        return CC_INPUT_NOUN " or time";
-    if (d->initialized) {
-        char msg[512];
-        if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
-        if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) return "history_nodes";
-    }
-    if (fs->nodes != (d->initialized && runs_field(d) ? d->history_nodes : 0)) return "history field size";
-    if (!(fs->dr >= 0.0 && fs->dr <= DBL_MAX && (fs->load >= 0.0 || fs->load == -1.0) &&
-          fs->load <= DBL_MAX && isfinite(fs->delta0)))
-        return "history field";
-    if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
-        return "history field";
-    if ((problem = cc_me_state_problem(&d->mes)) != NULL) return problem;
-    return cc_slave_state_problem(d->initialized ? &c : NULL, &d->ms);
+    if (d->me ? d->machine == ST_STEP_COMPLETE : (d->machine & (ST_EVENT | ST_CONT)) != 0) return "machine state";
+    return cc_data_problem(d, running, d->machine == ST_ERROR, I, P);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     cc_instance *inst = (cc_instance *)c;
     const cc_state *st = (const cc_state *)FMUstate;
     size_t expected;
-    int n;
     CHECK_STATE(inst, ST_ANY, "fmi2SerializeFMUstate");
     if (!FMUstate) FAIL(inst, "fmi2SerializeFMUstate: argument FMUstate is NULL");
     if (!serializedState) FAIL(inst, "fmi2SerializeFMUstate: argument serializedState is NULL");
-    n = st->d.ms.fs.nodes;
-    expected = serialized_bytes(n);
+    expected = cc_blob_bytes(st->d.ms.fs.nodes);
     if (size != expected)
         FAIL(inst, "fmi2SerializeFMUstate: size = %lu, expected %lu (fmi2SerializedFMUstateSize)",
              (unsigned long)size, (unsigned long)expected);
-    memcpy(serializedState, cc_state_magic, 8);
-    put_u32(serializedState + 8, CC_STATE_VERSION);
-    put_u32(serializedState + 12, (unsigned long)(size - CC_STATE_HEADER));
-    put_u32(serializedState + CC_STATE_HEADER, (unsigned long)sizeof(cc_data));
-    put_u32(serializedState + CC_STATE_HEADER + 4, (unsigned long)n);
-    memcpy(serializedState + CC_STATE_HEADER + CC_STATE_PREFIX, &st->d, sizeof(cc_data));
-    if (n > 0)
-        memcpy(serializedState + CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data), st->arrays,
-               2 * (size_t)n * sizeof(double));
-    {
-        unsigned long lo, hi;
-        fnv1a64(serializedState + CC_STATE_HEADER, size - CC_STATE_HEADER, &lo, &hi);
-        put_u32(serializedState + 16, lo);
-        put_u32(serializedState + 20, hi);
-    }
+    cc_blob_write(cc_state_magic, CC_STATE_VERSION, st, (unsigned char *)serializedState);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     cc_instance *inst = (cc_instance *)c;
-    const fmi2Byte *blob = (const fmi2Byte *)serializedState;
+    const unsigned char *blob = (const unsigned char *)serializedState;
     cc_data tmp;
     cc_state *dest;
     const char *problem;
-    const double *arrays;
-    unsigned long lo, hi, version, n;
+    unsigned long version = 0;
+    int n = 0;
     CHECK_STATE(inst, ST_ANY, "fmi2DeSerializeFMUstate");
     if (!serializedState) FAIL(inst, "fmi2DeSerializeFMUstate: argument serializedState is NULL");
     if (!FMUstate) FAIL(inst, "fmi2DeSerializeFMUstate: argument FMUstate is NULL");
-    if (size < CC_STATE_HEADER || memcmp(blob, cc_state_magic, 8) != 0)
+    switch (cc_blob_read(cc_state_magic, CC_STATE_VERSION, blob, size, &tmp, &version, &n)) {
+    case CC_BLOB_OK: break;
+    case CC_BLOB_FOREIGN:
         FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
                    "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
-    version = get_u32(blob + 8);
-    if (version != CC_STATE_VERSION) {
+    case CC_BLOB_VERSION:
         if (version >= 1 && version < CC_STATE_VERSION)
             FAIL(inst, "fmi2DeSerializeFMUstate: serialized FMU state version %lu is from an earlier "
                        CC_MODEL_IDENTIFIER "; this FMU reads version %u: refused", version, CC_STATE_VERSION);
         FAIL(inst, "fmi2DeSerializeFMUstate: serialized FMU state version %lu is not one this FMU reads (version %u): "
                    "refused", version, CC_STATE_VERSION);
+    case CC_BLOB_CHECKSUM: FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
+    default: FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (history field size): refused");
     }
-    if (size < CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data) || get_u32(blob + 12) != size - CC_STATE_HEADER ||
-        get_u32(blob + CC_STATE_HEADER) != sizeof(cc_data) ||
-        (n = get_u32(blob + CC_STATE_HEADER + 4)) > CC_FIELD_MAX_NODES || size != serialized_bytes((int)n))
-        FAIL(inst, "fmi2DeSerializeFMUstate: the %lu bytes are not an FMU state serialized by this binary "
-                   "(format " CC_MODEL_IDENTIFIER " state version %u)", (unsigned long)size, CC_STATE_VERSION);
-    fnv1a64(blob + CC_STATE_HEADER, size - CC_STATE_HEADER, &lo, &hi);
-    if (get_u32(blob + 16) != lo || get_u32(blob + 20) != hi)
-        FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (checksum mismatch): refused");
-    memcpy(&tmp, blob + CC_STATE_HEADER + CC_STATE_PREFIX, sizeof tmp);
-    if (tmp.ms.fs.nodes != (int)n) FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (history field size): refused");
     if (tmp.history_nodes != inst->d.history_nodes)
         FAIL(inst, "fmi2DeSerializeFMUstate: the FMU state has history_nodes = %d, this instance %d: refused (set "
                    "history_nodes = %d before fmi2ExitInitializationMode to restore it)", tmp.history_nodes,
              inst->d.history_nodes, tmp.history_nodes);
-    dest = (cc_state *)cc_alloc(inst, state_object_bytes((int)n));
+    dest = (cc_state *)cc_alloc(inst, cc_state_object_bytes(n));
     if (!dest) FAIL(inst, "fmi2DeSerializeFMUstate: out of memory");
-    /* the arrays copied out of the blob, which need not be aligned for doubles */
-    if (n > 0) memcpy(dest->arrays, blob + CC_STATE_HEADER + CC_STATE_PREFIX + sizeof(cc_data), 2 * n * sizeof(double));
-    arrays = dest->arrays;
-    if ((problem = state_problem(&tmp, arrays, arrays + n)) != NULL) {
+    cc_blob_arrays(blob, n, dest->arrays); /* copied out of the blob, which need not be aligned for doubles */
+    if ((problem = state_problem(&tmp, dest->arrays, dest->arrays + n)) != NULL) {
         cc_free(inst, dest);
         FAIL(inst, "fmi2DeSerializeFMUstate: corrupt FMU state (%s): refused", problem);
     }
@@ -1025,25 +813,6 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (*FMUstate) cc_free(inst, *FMUstate); /* a state object given to be reused: replaced */
     *FMUstate = dest;
     return fmi2OK;
-}
-
-/* the value of the Real output vr in v (values or derivatives); 0 if vr is not a Real output
- * (the callers treat the input first) */
-static int real_output_of(const cc_instance *inst, fmi2ValueReference vr, const cc_values *v, double *value) {
-    switch (vr) {
-    case CC_VR_F: *value = v->F; return 1;
-    case CC_VR_DELTA0: *value = v->delta0; return 1;
-    case CC_VR_A: *value = v->a; return 1;
-    case CC_VR_B: *value = v->b; return 1;
-    case CC_VR_P_MAX: *value = v->p_max; return 1;
-    case CC_VR_CONTACT_AREA: *value = v->contact_area; return 1;
-    case CC_VR_STRAIN: *value = v->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); return 1;
-#ifdef CC_VR_STIFFNESS
-    case CC_VR_STIFFNESS: *value = v->stiffness; return 1;
-#endif
-    case CC_VR_THETA: *value = 0.0; return 1; /* depends on parameters only */
-    default: return 0;
-    }
 }
 
 /* FMI 2.0 section 2.1.9: dvUnknown = J dvKnown with J the partial derivatives of the unknowns
@@ -1073,14 +842,14 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     for (j = 0; j < nKnown; j++) {
         if (known_index(inst, vKnown_ref[j]) < 0)
             FAIL(inst, "fmi2GetDirectionalDerivative: known value reference %u (%s) is not the input " CC_INPUT_NAME
-                       "%s", (unsigned)vKnown_ref[j], variable_name(vKnown_ref[j]),
+                       "%s", (unsigned)vKnown_ref[j], cc_variable_name(vKnown_ref[j]),
                  inst->d.me ? " or a continuous state (F_int, J)"
                             : ": only derivatives with respect to the input are provided");
         if (!isfinite(dvKnown[j])) {
             char r[40];
             repr(dvKnown[j], r);
             FAIL(inst, "fmi2GetDirectionalDerivative: seed dvKnown[%u] = %s for %s is not finite", (unsigned)j, r,
-                 variable_name(vKnown_ref[j]));
+                 cc_variable_name(vKnown_ref[j]));
         }
     }
     if (nUnknown == 0) return fmi2OK;
@@ -1090,12 +859,12 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     memset(ddx_dx, 0, sizeof ddx_dx);
     if (inst->d.me) {
         cc_me_state tmp;
-        cc_me_jacobian(k, me_state(inst, &tmp), inst->d.ms.u, &dy_du, dy_dx, ddx_du, ddx_dx);
+        cc_me_jacobian(k, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, &dy_du, dy_dx, ddx_du, ddx_dx);
     } else {
         cc_model_state tmp;
         cc_report rep;
         rep.n_warnings = 0;
-        if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &dy_du, &rep))
+        if (cc_slave_input_derivatives(&inst->field, k, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &dy_du, &rep))
             FAIL(inst, "fmi2GetDirectionalDerivative: %s", rep.error);
     }
     for (i = 0; i < nUnknown; i++) {
@@ -1109,16 +878,16 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                 d = kn == 0 ? ddx_du[row] : ddx_dx[row][kn - 1];
             } else if (u == CC_VR_INPUT) {
                 d = kn == 0 ? 1.0 : 0.0;
-            } else if (!real_output_of(inst, u, kn == 0 ? &dy_du : &dy_dx[kn - 1], &d)) {
+            } else if (!cc_real_output_of(&inst->d, u, kn == 0 ? &dy_du : &dy_dx[kn - 1], &d)) {
                 FAIL(inst, "fmi2GetDirectionalDerivative: unknown value reference %u (%s) is not a Real output%s",
-                     (unsigned)u, variable_name(u), inst->d.me ? " or a state derivative" : "");
+                     (unsigned)u, cc_variable_name(u), inst->d.me ? " or a state derivative" : "");
             }
             total += d * dvKnown[j];
         }
         dvUnknown[i] = total;
         if (!isfinite(dvUnknown[i]))
             FAIL(inst, "fmi2GetDirectionalDerivative: the derivative of %s is not finite (" CC_INPUT_NOUN
-                       " out of floating-point range)", variable_name(u));
+                       " out of floating-point range)", cc_variable_name(u));
     }
     /* the history field's tangent used the solver's work arrays: the cached outputs stay valid */
     return fmi2OK;
@@ -1141,7 +910,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     for (i = 0; i < nvr; i++) {
         if (vr[i] != CC_VR_INPUT)
             FAIL(inst, "fmi2SetRealInputDerivatives: value reference %u (%s) is not a Real input", (unsigned)vr[i],
-                 variable_name(vr[i]));
+                 cc_variable_name(vr[i]));
         if (order[i] != 1)
             FAIL(inst, "fmi2SetRealInputDerivatives: order = %d for " CC_INPUT_NAME ": only first-order derivatives "
                        "are supported (maxOutputDerivativeOrder = 1, linear interpolation of the input)",
@@ -1177,13 +946,13 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     for (i = 0; i < nvr; i++) {
         if (order[i] != 1)
             FAIL(inst, "fmi2GetRealOutputDerivatives: order = %d for %s: only first-order derivatives are provided",
-                 (int)order[i], variable_name(vr[i]));
-        if (vr[i] == CC_VR_INPUT || !real_output_of(inst, vr[i], &dout, &value[i]))
+                 (int)order[i], cc_variable_name(vr[i]));
+        if (vr[i] == CC_VR_INPUT || !cc_real_output_of(&inst->d, vr[i], &dout, &value[i]))
             FAIL(inst, "fmi2GetRealOutputDerivatives: value reference %u (%s) is not a Real output", (unsigned)vr[i],
-                 variable_name(vr[i]));
+                 cc_variable_name(vr[i]));
         if (!isfinite(value[i]))
             FAIL(inst, "fmi2GetRealOutputDerivatives: d%s/dt is not finite (" CC_INPUT_NOUN
-                       " out of floating-point range)", variable_name(vr[i]));
+                       " out of floating-point range)", cc_variable_name(vr[i]));
     }
     return fmi2OK;
 }
@@ -1391,7 +1160,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
     CHECK_ARRAY(inst, nx, derivatives, "fmi2GetDerivatives", "derivatives[]");
     CHECK_NX(inst, nx, "fmi2GetDerivatives");
     if (!(k = constants(inst, "fmi2GetDerivatives", &status))) return status;
-    cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, derivatives);
+    cc_me_derivatives(k, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, derivatives);
     for (i = 0; i < nx; i++)
         if (!isfinite(derivatives[i]))
             FAIL(inst, "fmi2GetDerivatives: der(%s) is not finite (" CC_INPUT_NOUN " out of floating-point range)",
@@ -1416,7 +1185,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK_TYPE(inst, 1, "fmi2GetContinuousStates");
     CHECK_ARRAY(inst, nx, x, "fmi2GetContinuousStates", "x[]");
     CHECK_NX(inst, nx, "fmi2GetContinuousStates");
-    for (i = 0; i < nx; i++) x[i] = me_state(inst, &tmp)->x[i];
+    for (i = 0; i < nx; i++) x[i] = cc_data_me_state(&inst->d, &tmp)->x[i];
     return fmi2OK;
 }
 

@@ -42,9 +42,7 @@
 
 #include "fmi3Functions.h"
 
-#include "cc_me.h"
-#include "cc_me_interface.h"
-#include "cc_slave.h"
+#include "cc_layer.h"
 
 /* ------------------------------------------------------------------------ */
 /* Instance data                                                              */
@@ -67,23 +65,8 @@ enum {
 #define MASK_GET (ST_INIT | ST_RUNNING | ST_TERMINATED | ST_ERROR)
 #define MASK_ME_GET (ST_INIT | ST_EVENT | ST_CONT | ST_TERMINATED | ST_ERROR)
 
-/* Everything an FMU state holds (with the field arrays I, P when ms.fs.nodes > 0). */
 typedef struct {
-    int machine;                 /* ST_* */
-    int me;                      /* 1: a Model Exchange instance, 0: co-simulation */
-    double par[CC_N_PARAMETERS]; /* Real parameters (cc_model.h order) */
-    cc_settings set;             /* closed_form_only, stop_when_invalid */
-    int history_nodes;
-    double start_time;
-    double time; /* co-simulation: the end of the last step; Model Exchange: fmi3SetTime's [s] */
-    int initialized;
-    cc_constants c;
-    cc_model_state ms; /* the input u, der(u) and the co-simulation history (cc_slave.h) */
-    cc_me_state mes;   /* the Model Exchange states (cc_me.h) */
-} cc3_data;
-
-typedef struct {
-    cc3_data d;
+    cc_data d;
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logger;
     char *name;
@@ -97,29 +80,19 @@ typedef struct {
     cc_field field;
 } cc3_instance;
 
-typedef struct {
-    cc3_data d;
-    double arrays[];
-} cc3_state;
-
-static size_t state_object_bytes(int nodes) {
-    return offsetof(cc3_state, arrays) + 2 * (size_t)nodes * sizeof(double);
-}
-
 /* Serialized FMU state, format version 1 of the FMI 3.0 FMUs (little-endian):
  *   bytes  0..7   magic "CC3FORCE" (force model), "CC3APPRO" (approach model)
  *          8..11  format version (1)
  *         12..15  payload size (the bytes after this 24-byte header)
  *         16..23  FNV-1a 64-bit checksum of the payload (two 32-bit words)
- *   payload: sizeof(cc3_data) (32 bits), N = ms.fs.nodes (32 bits), the cc3_data bytes, I[N], P[N] */
+ *   payload: sizeof(cc_data) (32 bits), N = ms.fs.nodes (32 bits), the cc_data bytes, I[N], P[N]
+ * (cc_layer.c, the FMI 2.0 FMUs' format with its own magic and version). */
 #if CC_APPROACH_MODEL
 static const char cc3_magic[8] = {'C', 'C', '3', 'A', 'P', 'P', 'R', 'O'};
 #else
 static const char cc3_magic[8] = {'C', 'C', '3', 'F', 'O', 'R', 'C', 'E'};
 #endif
 #define CC3_STATE_VERSION 1u
-#define CC3_STATE_HEADER 24u
-#define CC3_STATE_PREFIX 8u
 
 /* ------------------------------------------------------------------------ */
 /* Logging                                                                    */
@@ -190,22 +163,6 @@ static const char *state_name(int machine) {
 
 static void repr(double v, char *buf) { cc_repr_double(v, buf, 40); }
 
-void cc_warn(cc_report *r, const char *fmt, ...) {
-    va_list ap;
-    if (r->n_warnings >= CC_MAX_WARNINGS) return;
-    va_start(ap, fmt);
-    vsnprintf(r->warning[r->n_warnings++], sizeof r->warning[0], fmt, ap);
-    va_end(ap);
-}
-
-int cc_error(cc_report *r, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(r->error, sizeof r->error, fmt, ap);
-    va_end(ap);
-    return 1;
-}
-
 static fmi3Status log_warnings(cc3_instance *inst, const cc_report *r) {
     int i;
     for (i = 0; i < r->n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", r->warning[i]);
@@ -232,56 +189,6 @@ static int field_memory(cc3_instance *inst, int n) {
     return 0;
 }
 
-/* the history field runs in co-simulation, without closed_form_only, with chi > 0 */
-static int runs_field(const cc3_data *d) { return !d->me && !d->set.closed_form_only && d->c.chi > 0.0; }
-
-static void set_start_values(cc3_data *d, int me) {
-    memset(d, 0, sizeof *d);
-    d->machine = ST_INSTANTIATED;
-    d->me = me;
-    d->par[CC_BODY1_R1] = CC_START_BODY1_R1;
-    d->par[CC_BODY1_R2] = CC_START_BODY1_R2;
-    d->par[CC_BODY2_R1] = CC_START_BODY2_R1;
-    d->par[CC_BODY2_R2] = CC_START_BODY2_R2;
-    d->par[CC_BODY1_H] = CC_START_BODY1_H;
-    d->par[CC_BODY2_H] = CC_START_BODY2_H;
-    d->par[CC_BODY1_MU_S] = CC_START_BODY1_MU_S;
-    d->par[CC_BODY2_MU_S] = CC_START_BODY2_MU_S;
-    d->par[CC_BODY1_K] = CC_START_BODY1_K;
-    d->par[CC_BODY2_K] = CC_START_BODY2_K;
-    d->par[CC_PSI] = CC_START_PSI;
-    d->set.stop_when_invalid = CC_START_STOP_WHEN_INVALID;
-    d->set.closed_form_only = CC_START_CLOSED_FORM_ONLY;
-    d->history_nodes = CC_START_HISTORY_NODES;
-    d->ms.u = CC_START_INPUT;
-    d->ms.dudt = 0.0;
-    cc_slave_start(NULL, 0, 0.0, &d->ms);
-    cc_me_start(&d->mes);
-}
-
-static int parameter_index(fmi3ValueReference vr) {
-    switch (vr) {
-    case CC_VR_BODY1_R1: return CC_BODY1_R1;
-    case CC_VR_BODY1_R2: return CC_BODY1_R2;
-    case CC_VR_BODY2_R1: return CC_BODY2_R1;
-    case CC_VR_BODY2_R2: return CC_BODY2_R2;
-    case CC_VR_BODY1_H: return CC_BODY1_H;
-    case CC_VR_BODY2_H: return CC_BODY2_H;
-    case CC_VR_BODY1_MU_S: return CC_BODY1_MU_S;
-    case CC_VR_BODY2_MU_S: return CC_BODY2_MU_S;
-    case CC_VR_BODY1_K: return CC_BODY1_K;
-    case CC_VR_BODY2_K: return CC_BODY2_K;
-    case CC_VR_PSI: return CC_PSI;
-    default: return -1;
-    }
-}
-
-static const char *variable_name(fmi3ValueReference vr) {
-    if (vr < CC_N_VARIABLES) return cc_variable_names[vr];
-    if (vr < CC_N_VARIABLES + CC_N_EXTRA_VARIABLES) return cc_extra_variable_names[vr - CC_N_VARIABLES];
-    return "(unknown)";
-}
-
 static const cc_constants *constants(cc3_instance *inst, const char *fname, fmi3Status *status) {
     if (inst->d.initialized) return &inst->d.c;
     if (!inst->prov_fresh) {
@@ -299,33 +206,17 @@ static const cc_constants *constants(cc3_instance *inst, const char *fname, fmi3
 
 static void mark_dirty(cc3_instance *inst) { inst->out_fresh = 0; }
 
-/* co-simulation: the model state to evaluate with (before initialization the unloaded history
- * with the input set, into *tmp) */
-static const cc_model_state *model_state(const cc3_instance *inst, cc_model_state *tmp) {
-    if (inst->d.initialized) return &inst->d.ms;
-    *tmp = inst->d.ms;
-    cc_slave_start(NULL, 0, inst->d.start_time, tmp);
-    return tmp;
-}
-
-/* Model Exchange: the states to evaluate with (before initialization: the start) */
-static const cc_me_state *me_state(const cc3_instance *inst, cc_me_state *tmp) {
-    if (inst->d.initialized) return &inst->d.mes;
-    cc_me_start(tmp);
-    return tmp;
-}
-
 /* The outputs for the current input (and states), cached; NULL after logging an error. */
 static const cc_values *outputs(cc3_instance *inst, const cc_constants *c, const char *fname) {
     if (!inst->out_fresh) {
         if (inst->d.me) {
             cc_me_state tmp;
-            cc_me_outputs(c, me_state(inst, &tmp), inst->d.ms.u, &inst->out);
+            cc_me_outputs(c, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, &inst->out);
         } else {
             cc_model_state tmp;
             cc_report rep;
             rep.n_warnings = 0;
-            if (cc_slave_outputs(&inst->field, c, model_state(inst, &tmp), &inst->d.set, &inst->out, &rep)) {
+            if (cc_slave_outputs(&inst->field, c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out, &rep)) {
                 cc3_log(inst, fmi3Error, "%s: %s", fname, rep.error);
                 inst->d.machine = ST_ERROR;
                 return NULL;
@@ -334,23 +225,6 @@ static const cc_values *outputs(cc3_instance *inst, const cc_constants *c, const
         inst->out_fresh = inst->d.initialized;
     }
     return &inst->out;
-}
-
-/* the value of the Float64 output vr in v (values or partial derivatives); 0 if not an output */
-static int real_output_of(const cc3_instance *inst, fmi3ValueReference vr, const cc_values *v, double *value) {
-    switch (vr) {
-    case CC_VR_F: *value = v->F; return 1;
-    case CC_VR_DELTA0: *value = v->delta0; return 1;
-    case CC_VR_A: *value = v->a; return 1;
-    case CC_VR_B: *value = v->b; return 1;
-    case CC_VR_P_MAX: *value = v->p_max; return 1;
-    case CC_VR_CONTACT_AREA: *value = v->contact_area; return 1;
-    case CC_VR_STRAIN: *value = v->delta0 / (inst->d.par[CC_BODY1_H] + inst->d.par[CC_BODY2_H]); return 1;
-#ifdef CC_VR_STIFFNESS
-    case CC_VR_STIFFNESS: *value = v->stiffness; return 1;
-#endif
-    default: return 0;
-    }
 }
 
 /* ------------------------------------------------------------------------ */
@@ -409,7 +283,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String token, fmi3B
     }
     strcpy(inst->name, instanceName);
     inst->logging_on = loggingOn ? 1 : 0;
-    set_start_values(&inst->d, me);
+    cc_data_start(&inst->d, ST_INSTANTIATED, me);
     cc3_log(inst, fmi3OK, "fmi3Instantiate: instance \"%s\" of " CC_MODEL_IDENTIFIER " created for %s", instanceName,
             me ? "Model Exchange" : "co-simulation");
     return inst;
@@ -503,7 +377,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
  * step); fmi3OK, fmi3Warning when the closed form leaves its validity (first time), or an error
  * with stop_when_invalid. */
 static fmi3Status me_update(cc3_instance *inst, const char *fname) {
-    cc3_data *d = &inst->d;
+    cc_data *d = &inst->d;
     const double before = d->mes.u_max;
     if (cc_me_update(&d->c, &d->mes, d->ms.u)) {
         char ru[40], rt[40], rm[40];
@@ -535,16 +409,16 @@ static fmi3Status me_update(cc3_instance *inst, const char *fname) {
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     cc3_instance *inst = (cc3_instance *)instance;
     char msg[512];
-    cc3_data *d;
+    cc_data *d;
     CHECK_STATE(inst, ST_INIT, "fmi3ExitInitializationMode");
     d = &inst->d;
     if (cc_derive(d->par, &d->c, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
     if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) FAIL(inst, "initialization refused: %s", msg);
-    if (field_memory(inst, runs_field(d) ? d->history_nodes : 0))
+    if (field_memory(inst, cc_runs_field(d) ? d->history_nodes : 0))
         FAIL(inst, "initialization refused: out of memory for the history field (%lu bytes, history_nodes = %d)",
              (unsigned long)cc_field_bytes(d->history_nodes), d->history_nodes);
     d->time = d->start_time;
-    cc_slave_start(&inst->field, runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
+    cc_slave_start(&inst->field, cc_runs_field(d) ? d->history_nodes : 0, d->start_time, &d->ms);
     cc_me_start(&d->mes);
     d->initialized = 1;
     mark_dirty(inst);
@@ -585,7 +459,7 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
     cc3_instance *inst = (cc3_instance *)instance;
     CHECK_STATE(inst, ST_ANY, "fmi3Reset");
     field_memory(inst, 0);
-    set_start_values(&inst->d, inst->d.me);
+    cc_data_start(&inst->d, ST_INSTANTIATED, inst->d.me);
     inst->prov_fresh = 0;
     mark_dirty(inst);
     return fmi3OK;
@@ -609,7 +483,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         FAIL(inst, "fmi3GetFloat64: nValues = %lu, expected nValueReferences = %lu (scalar variables only)",
              (unsigned long)nValues, (unsigned long)nvr);
     for (i = 0; i < nvr; i++) {
-        const int p = parameter_index(vr[i]);
+        const int p = cc_parameter_index(vr[i]);
         if (p >= 0) {
             value[i] = inst->d.par[p];
             continue;
@@ -629,27 +503,11 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
                 value[i] = 0.0;
                 continue;
             }
-            {
-                /* co-simulation: the states of its closed-form history (cc_me_of_history) */
-                double dx[CC_ME_NX];
-                cc_me_state tmp;
-                const cc_me_state *st;
-                if (!k && !(k = constants(inst, "fmi3GetFloat64", &status))) return status;
-                if (inst->d.me) {
-                    st = me_state(inst, &tmp);
-                } else {
-                    cc_model_state mtmp;
-                    cc_me_of_history(k, model_state(inst, &mtmp), &tmp);
-                    st = &tmp;
-                }
-                cc_me_derivatives(k, st, inst->d.ms.u, dx);
-                if (vr[i] == CC_VR_J) dx[CC_ME_X_J] = st->x[CC_ME_X_J];
-                else if (vr[i] == CC_VR_DER_F_INT) dx[CC_ME_X_J] = dx[CC_ME_X_F_INT];
-                value[i] = dx[CC_ME_X_J];
-                if (!isfinite(value[i]))
-                    FAIL(inst, "fmi3GetFloat64: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
-                         variable_name(vr[i]));
-            }
+            if (!k && !(k = constants(inst, "fmi3GetFloat64", &status))) return status;
+            value[i] = cc_me_variable(k, &inst->d, vr[i]); /* co-simulation: from the closed form's history */
+            if (!isfinite(value[i]))
+                FAIL(inst, "fmi3GetFloat64: %s is not finite (" CC_INPUT_NOUN " out of floating-point range)",
+                     cc_variable_name(vr[i]));
             continue;
         case CC_VR_F: case CC_VR_DELTA0: case CC_VR_A: case CC_VR_B: case CC_VR_P_MAX: case CC_VR_CONTACT_AREA:
         case CC_VR_R1: case CC_VR_R2: case CC_VR_S: case CC_VR_CHI: case CC_VR_M: case CC_VR_THETA:
@@ -673,12 +531,12 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         default: break;
         }
         if (!o && !(o = outputs(inst, k, "fmi3GetFloat64"))) return fmi3Error;
-        real_output_of(inst, vr[i], o, &value[i]);
+        cc_real_output_of(&inst->d, vr[i], o, &value[i]);
         if (!isfinite(value[i])) {
             char r[40];
             repr(inst->d.ms.u, r);
             FAIL(inst, "fmi3GetFloat64: %s is not finite with " CC_INPUT_NAME " = %s " CC_INPUT_UNIT " (" CC_INPUT_NOUN
-                       " out of floating-point range)", variable_name(vr[i]), r);
+                       " out of floating-point range)", cc_variable_name(vr[i]), r);
         }
     }
     return status;
@@ -741,7 +599,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     if (nValues != nvr)
         FAIL(inst, "fmi3SetFloat64: nValues = %lu, expected %lu", (unsigned long)nValues, (unsigned long)nvr);
     for (i = 0; i < nvr; i++) {
-        const int p = parameter_index(vr[i]);
+        const int p = cc_parameter_index(vr[i]);
         if (vr[i] == CC_VR_INPUT) {
             if (!isfinite(value[i])) {
                 repr(value[i], r);
@@ -767,7 +625,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         } else if ((vr[i] < CC_N_VARIABLES && cc_variable_types[vr[i]] == 'R') ||
                    (vr[i] >= CC_N_VARIABLES && vr[i] < CC_N_VARIABLES + CC_N_EXTRA_VARIABLES)) {
             FAIL(inst, "fmi3SetFloat64: %s (value reference %u) is not an input or a parameter: it cannot be set%s",
-                 variable_name(vr[i]), (unsigned)vr[i],
+                 cc_variable_name(vr[i]), (unsigned)vr[i],
                  vr[i] == CC_VR_F_INT || vr[i] == CC_VR_J ? " (continuous states: fmi3SetContinuousStates)" : "");
         } else {
             FAIL(inst, "fmi3SetFloat64: value reference %u is not a Float64 variable of " CC_MODEL_IDENTIFIER,
@@ -811,12 +669,12 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
         if (vr[i] == CC_VR_STOP_WHEN_INVALID || vr[i] == CC_VR_CLOSED_FORM_ONLY) {
             if (!(inst->d.machine & MASK_SET_PARAMETER))
                 FAIL(inst, "fmi3SetBoolean: %s is a fixed parameter: it cannot be set in the %s state",
-                     variable_name(vr[i]), state_name(inst->d.machine));
+                     cc_variable_name(vr[i]), state_name(inst->d.machine));
             if (vr[i] == CC_VR_STOP_WHEN_INVALID) inst->d.set.stop_when_invalid = value[i] ? 1 : 0;
             else inst->d.set.closed_form_only = value[i] ? 1 : 0;
             mark_dirty(inst);
         } else if (vr[i] == CC_VR_VALID || vr[i] == CC_VR_UNLOADING) {
-            FAIL(inst, "fmi3SetBoolean: %s (value reference %u) is an output: it cannot be set", variable_name(vr[i]),
+            FAIL(inst, "fmi3SetBoolean: %s (value reference %u) is an output: it cannot be set", cc_variable_name(vr[i]),
                  (unsigned)vr[i]);
         } else {
             FAIL(inst, "fmi3SetBoolean: value reference %u is not a Boolean variable of " CC_MODEL_IDENTIFIER,
@@ -989,18 +847,18 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     cc3_instance *inst = (cc3_instance *)instance;
-    cc3_state *copy;
+    cc_state *copy;
     int n;
     CHECK_STATE(inst, ST_ANY, "fmi3GetFMUState");
     if (!FMUState) FAIL(inst, "fmi3GetFMUState: argument FMUState is NULL");
     n = inst->d.ms.fs.nodes;
-    copy = (cc3_state *)*FMUState;
+    copy = (cc_state *)*FMUState;
     if (copy && copy->d.ms.fs.nodes != n) {
         free(copy);
         *FMUState = copy = NULL;
     }
     if (!copy) {
-        copy = (cc3_state *)calloc(1, state_object_bytes(n));
+        copy = (cc_state *)calloc(1, cc_state_object_bytes(n));
         if (!copy) FAIL(inst, "fmi3GetFMUState: out of memory");
     }
     copy->d = inst->d;
@@ -1014,7 +872,7 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     cc3_instance *inst = (cc3_instance *)instance;
-    const cc3_state *st = (const cc3_state *)FMUState;
+    const cc_state *st = (const cc_state *)FMUState;
     int n;
     CHECK_STATE(inst, ST_ANY, "fmi3SetFMUState");
     if (!FMUState) FAIL(inst, "fmi3SetFMUState: argument FMUState is NULL");
@@ -1045,151 +903,69 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     return fmi3OK;
 }
 
-static size_t serialized_bytes(int n) {
-    return CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data) + 2 * (size_t)n * sizeof(double);
-}
-
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     cc3_instance *inst = (cc3_instance *)instance;
     CHECK_STATE(inst, ST_ANY, "fmi3SerializedFMUStateSize");
     if (!FMUState) FAIL(inst, "fmi3SerializedFMUStateSize: argument FMUState is NULL");
     if (!size) FAIL(inst, "fmi3SerializedFMUStateSize: argument size is NULL");
-    *size = serialized_bytes(((const cc3_state *)FMUState)->d.ms.fs.nodes);
+    *size = cc_blob_bytes(((const cc_state *)FMUState)->d.ms.fs.nodes);
     return fmi3OK;
 }
 
-static void put_u32(fmi3Byte *p, unsigned long v) {
-    int i;
-    for (i = 0; i < 4; i++) p[i] = (fmi3Byte)((v >> (8 * i)) & 0xffu);
-}
-
-static unsigned long get_u32(const fmi3Byte *p) {
-    unsigned long v = 0;
-    int i;
-    for (i = 0; i < 4; i++) v |= (unsigned long)p[i] << (8 * i);
-    return v;
-}
-
-static void fnv1a64(const fmi3Byte *p, size_t n, unsigned long *lo, unsigned long *hi) {
-    unsigned long long h = 0xcbf29ce484222325ULL;
-    size_t i;
-    for (i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 0x100000001b3ULL;
-    }
-    *lo = (unsigned long)(h & 0xffffffffULL);
-    *hi = (unsigned long)((h >> 32) & 0xffffffffULL);
-}
-
-static int is_flag(int v) { return v == 0 || v == 1; }
-
-static int finite_nonnegative(const double *v, int n) {
-    int j;
-    for (j = 0; j < n; j++)
-        if (!(v[j] >= 0.0 && v[j] <= DBL_MAX)) return 0;
-    return 1;
-}
-
-/* What is wrong with a deserialized state, or NULL (see the FMI 2.0 layer's state_problem). */
-static const char *state_problem(const cc3_data *d, const double *I, const double *P) {
-    const cc_field_state *fs = &d->ms.fs;
+/* What is wrong with a deserialized state, or NULL: its machine state here, the rest in cc_layer.c. */
+static const char *state_problem(const cc_data *d, const double *I, const double *P) {
     const int running = (d->machine & (ST_RUNNING | ST_TERMINATED)) != 0;
-    const char *problem;
-    cc_constants c;
     if (!(d->machine == ST_INSTANTIATED || d->machine == ST_INIT || running || d->machine == ST_ERROR))
         return "machine state";
-    if (d->me ? (d->machine == ST_STEP) : (d->machine & (ST_EVENT | ST_CONT)) != 0) return "machine state";
-    if (!(is_flag(d->me) && is_flag(d->set.stop_when_invalid) && is_flag(d->initialized) &&
-          is_flag(d->set.closed_form_only) && is_flag(fs->has_unloaded)))
-        return "flags";
-    if (running ? !d->initialized : (d->machine != ST_ERROR && d->initialized)) return "machine state";
-    if (!(isfinite(d->ms.u) && isfinite(d->ms.dudt) && isfinite(d->start_time) && isfinite(d->time)))
-        return CC_INPUT_NOUN " or time";
-    if (d->initialized) {
-        char msg[512];
-        if (cc_derive(d->par, &c, msg, sizeof msg) || memcmp(&c, &d->c, sizeof c) != 0) return "derived constants";
-        if (cc_field_check_nodes(d->history_nodes, msg, sizeof msg)) return "history_nodes";
-    }
-    if (fs->nodes != (d->initialized && runs_field(d) ? d->history_nodes : 0)) return "history field size";
-    if (!(fs->dr >= 0.0 && fs->dr <= DBL_MAX && (fs->load >= 0.0 || fs->load == -1.0) && fs->load <= DBL_MAX &&
-          isfinite(fs->delta0)))
-        return "history field";
-    if (fs->nodes > 0 && !(finite_nonnegative(I, fs->nodes) && finite_nonnegative(P, fs->nodes)))
-        return "history field";
-    if ((problem = cc_me_state_problem(&d->mes)) != NULL) return problem;
-    return cc_slave_state_problem(d->initialized ? &c : NULL, &d->ms);
+    if (d->me ? d->machine == ST_STEP : (d->machine & (ST_EVENT | ST_CONT)) != 0) return "machine state";
+    return cc_data_problem(d, running, d->machine == ST_ERROR, I, P);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     cc3_instance *inst = (cc3_instance *)instance;
-    const cc3_state *st = (const cc3_state *)FMUState;
+    const cc_state *st = (const cc_state *)FMUState;
     size_t expected;
-    int n;
     CHECK_STATE(inst, ST_ANY, "fmi3SerializeFMUState");
     if (!FMUState) FAIL(inst, "fmi3SerializeFMUState: argument FMUState is NULL");
     if (!serializedState) FAIL(inst, "fmi3SerializeFMUState: argument serializedState is NULL");
-    n = st->d.ms.fs.nodes;
-    expected = serialized_bytes(n);
+    expected = cc_blob_bytes(st->d.ms.fs.nodes);
     if (size != expected)
         FAIL(inst, "fmi3SerializeFMUState: size = %lu, expected %lu (fmi3SerializedFMUStateSize)",
              (unsigned long)size, (unsigned long)expected);
-    memset(serializedState, 0, size);
-    memcpy(serializedState, cc3_magic, 8);
-    put_u32(serializedState + 8, CC3_STATE_VERSION);
-    put_u32(serializedState + 12, (unsigned long)(size - CC3_STATE_HEADER));
-    put_u32(serializedState + CC3_STATE_HEADER, (unsigned long)sizeof(cc3_data));
-    put_u32(serializedState + CC3_STATE_HEADER + 4, (unsigned long)n);
-    memcpy(serializedState + CC3_STATE_HEADER + CC3_STATE_PREFIX, &st->d, sizeof(cc3_data));
-    if (n > 0)
-        memcpy(serializedState + CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data), st->arrays,
-               2 * (size_t)n * sizeof(double));
-    {
-        unsigned long lo, hi;
-        fnv1a64(serializedState + CC3_STATE_HEADER, size - CC3_STATE_HEADER, &lo, &hi);
-        put_u32(serializedState + 16, lo);
-        put_u32(serializedState + 20, hi);
-    }
+    cc_blob_write(cc3_magic, CC3_STATE_VERSION, st, serializedState);
     return fmi3OK;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     cc3_instance *inst = (cc3_instance *)instance;
-    const fmi3Byte *blob = serializedState;
-    cc3_data tmp;
-    cc3_state *dest;
+    cc_data tmp;
+    cc_state *dest;
     const char *problem;
-    unsigned long lo, hi, version, n;
+    unsigned long version = 0;
+    int n = 0;
     CHECK_STATE(inst, ST_ANY, "fmi3DeserializeFMUState");
     if (!serializedState) FAIL(inst, "fmi3DeserializeFMUState: argument serializedState is NULL");
     if (!FMUState) FAIL(inst, "fmi3DeserializeFMUState: argument FMUState is NULL");
-    if (size < CC3_STATE_HEADER || memcmp(blob, cc3_magic, 8) != 0)
+    switch (cc_blob_read(cc3_magic, CC3_STATE_VERSION, serializedState, size, &tmp, &version, &n)) {
+    case CC_BLOB_OK: break;
+    case CC_BLOB_FOREIGN:
         FAIL(inst, "fmi3DeserializeFMUState: the %lu bytes are not an FMU state serialized by this binary (format "
                    CC_MODEL_IDENTIFIER " FMI 3.0 state version %u)", (unsigned long)size, CC3_STATE_VERSION);
-    version = get_u32(blob + 8);
-    if (version != CC3_STATE_VERSION)
+    case CC_BLOB_VERSION:
         FAIL(inst, "fmi3DeserializeFMUState: serialized FMU state version %lu is not one this FMU reads (version %u): "
                    "refused", version, CC3_STATE_VERSION);
-    if (size < CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data) || get_u32(blob + 12) != size - CC3_STATE_HEADER ||
-        get_u32(blob + CC3_STATE_HEADER) != sizeof(cc3_data) ||
-        (n = get_u32(blob + CC3_STATE_HEADER + 4)) > CC_FIELD_MAX_NODES || size != serialized_bytes((int)n))
-        FAIL(inst, "fmi3DeserializeFMUState: the %lu bytes are not an FMU state serialized by this binary (format "
-                   CC_MODEL_IDENTIFIER " FMI 3.0 state version %u)", (unsigned long)size, CC3_STATE_VERSION);
-    fnv1a64(blob + CC3_STATE_HEADER, size - CC3_STATE_HEADER, &lo, &hi);
-    if (get_u32(blob + 16) != lo || get_u32(blob + 20) != hi)
-        FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (checksum mismatch): refused");
-    memcpy(&tmp, blob + CC3_STATE_HEADER + CC3_STATE_PREFIX, sizeof tmp);
-    if (tmp.ms.fs.nodes != (int)n)
-        FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (history field size): refused");
+    case CC_BLOB_CHECKSUM: FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (checksum mismatch): refused");
+    default: FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (history field size): refused");
+    }
     if (tmp.history_nodes != inst->d.history_nodes)
         FAIL(inst, "fmi3DeserializeFMUState: the FMU state has history_nodes = %d, this instance %d: refused (set "
                    "history_nodes = %d before fmi3ExitInitializationMode to restore it)", tmp.history_nodes,
              inst->d.history_nodes, tmp.history_nodes);
-    dest = (cc3_state *)calloc(1, state_object_bytes((int)n));
+    dest = (cc_state *)calloc(1, cc_state_object_bytes(n));
     if (!dest) FAIL(inst, "fmi3DeserializeFMUState: out of memory");
-    if (n > 0)
-        memcpy(dest->arrays, blob + CC3_STATE_HEADER + CC3_STATE_PREFIX + sizeof(cc3_data), 2 * n * sizeof(double));
+    cc_blob_arrays(serializedState, n, dest->arrays);
     if ((problem = state_problem(&tmp, dest->arrays, dest->arrays + n)) != NULL) {
         free(dest);
         FAIL(inst, "fmi3DeserializeFMUState: corrupt FMU state (%s): refused", problem);
@@ -1234,7 +1010,7 @@ static int partial(const cc3_instance *inst, const cc3_jacobian *jac, fmi3ValueR
         *value = 0.0;
         return 1;
     }
-    return real_output_of(inst, vr, known == 0 ? &jac->dy_du : &jac->dy_dx[known - 1], value);
+    return cc_real_output_of(&inst->d, vr, known == 0 ? &jac->dy_du : &jac->dy_dx[known - 1], value);
 }
 
 static fmi3Status derivatives_common(cc3_instance *inst, const char *fname, int adjoint,
@@ -1257,7 +1033,7 @@ static fmi3Status derivatives_common(cc3_instance *inst, const char *fname, int 
     for (j = 0; j < nKnowns; j++)
         if (known_index(inst, knowns[j]) < 0)
             FAIL(inst, "%s: known value reference %u (%s) is not the input " CC_INPUT_NAME "%s", fname,
-                 (unsigned)knowns[j], variable_name(knowns[j]),
+                 (unsigned)knowns[j], cc_variable_name(knowns[j]),
                  inst->d.me ? " or a continuous state (F_int, J)" : " (co-simulation: derivatives with respect to "
                                                                     "the input only)");
     for (i = 0; i < nSeed; i++)
@@ -1271,12 +1047,12 @@ static fmi3Status derivatives_common(cc3_instance *inst, const char *fname, int 
     jac.me = inst->d.me;
     if (inst->d.me) {
         cc_me_state tmp;
-        cc_me_jacobian(k, me_state(inst, &tmp), inst->d.ms.u, &jac.dy_du, jac.dy_dx, jac.ddx_du, jac.ddx_dx);
+        cc_me_jacobian(k, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, &jac.dy_du, jac.dy_dx, jac.ddx_du, jac.ddx_dx);
     } else {
         cc_model_state tmp;
         cc_report rep;
         rep.n_warnings = 0;
-        if (cc_slave_input_derivatives(&inst->field, k, model_state(inst, &tmp), &inst->d.set, &jac.dy_du, &rep))
+        if (cc_slave_input_derivatives(&inst->field, k, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &jac.dy_du, &rep))
             FAIL(inst, "%s: %s", fname, rep.error);
     }
     for (i = 0; i < n_out; i++) sensitivity[i] = 0.0;
@@ -1285,7 +1061,7 @@ static fmi3Status derivatives_common(cc3_instance *inst, const char *fname, int 
             double d;
             if (!partial(inst, &jac, unknowns[i], known_index(inst, knowns[j]), &d))
                 FAIL(inst, "%s: unknown value reference %u (%s) is not a Float64 output%s", fname, (unsigned)unknowns[i],
-                     variable_name(unknowns[i]), inst->d.me ? " or a state derivative" : "");
+                     cc_variable_name(unknowns[i]), inst->d.me ? " or a state derivative" : "");
             if (adjoint) sensitivity[j] += d * seed[i];
             else sensitivity[i] += d * seed[j];
         }
@@ -1401,7 +1177,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
     CHECK_ARRAY(inst, nx, derivatives, "fmi3GetContinuousStateDerivatives", "derivatives[]");
     CHECK_NX(inst, nx, "fmi3GetContinuousStateDerivatives");
     if (!(k = constants(inst, "fmi3GetContinuousStateDerivatives", &status))) return status;
-    cc_me_derivatives(k, me_state(inst, &tmp), inst->d.ms.u, derivatives);
+    cc_me_derivatives(k, cc_data_me_state(&inst->d, &tmp), inst->d.ms.u, derivatives);
     for (i = 0; i < nx; i++)
         if (!isfinite(derivatives[i]))
             FAIL(inst, "fmi3GetContinuousStateDerivatives: der(%s) is not finite (" CC_INPUT_NOUN
@@ -1425,7 +1201,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_
     CHECK_TYPE(inst, 1, "fmi3GetContinuousStates");
     CHECK_ARRAY(inst, nx, x, "fmi3GetContinuousStates", "continuousStates[]");
     CHECK_NX(inst, nx, "fmi3GetContinuousStates");
-    for (i = 0; i < nx; i++) x[i] = me_state(inst, &tmp)->x[i];
+    for (i = 0; i < nx; i++) x[i] = cc_data_me_state(&inst->d, &tmp)->x[i];
     return fmi3OK;
 }
 
@@ -1485,13 +1261,13 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
     for (i = 0; i < nvr; i++) {
         if (order[i] != 1)
             FAIL(inst, "fmi3GetOutputDerivatives: order = %d for %s: only first-order derivatives are provided "
-                       "(maxOutputDerivativeOrder = 1)", (int)order[i], variable_name(vr[i]));
-        if (vr[i] == CC_VR_INPUT || !real_output_of(inst, vr[i], &dout, &value[i]))
+                       "(maxOutputDerivativeOrder = 1)", (int)order[i], cc_variable_name(vr[i]));
+        if (vr[i] == CC_VR_INPUT || !cc_real_output_of(&inst->d, vr[i], &dout, &value[i]))
             FAIL(inst, "fmi3GetOutputDerivatives: value reference %u (%s) is not a Float64 output", (unsigned)vr[i],
-                 variable_name(vr[i]));
+                 cc_variable_name(vr[i]));
         if (!isfinite(value[i]))
             FAIL(inst, "fmi3GetOutputDerivatives: d%s/dt is not finite (" CC_INPUT_NOUN " out of floating-point range)",
-                 variable_name(vr[i]));
+                 cc_variable_name(vr[i]));
     }
     return fmi3OK;
 }
@@ -1500,7 +1276,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     cc3_instance *inst = (cc3_instance *)instance;
-    cc3_data *d;
+    cc_data *d;
     cc_report rep;
     fmi3Status status;
     const double t = currentCommunicationPoint, h = communicationStepSize;
