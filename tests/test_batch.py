@@ -290,6 +290,12 @@ def _store_rows(out: Path) -> list[dict]:
     return rows
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT to its default (a test run in the background of a
+    non-interactive shell starts with SIGINT ignored, which exec would pass on)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus, run_main):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) during a run on a
     LocalCluster: exit 130, the completed runs kept; the same command again computes
@@ -300,7 +306,7 @@ def test_interrupted_study_resumes_with_the_missing_runs_only(tmp_path, fmus, ru
     args = [sys.executable, "-m", "cartilage_contact_cli", "batch", "study.toml", "--workers", "2",
             "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-progress"]  # fmt: skip
     proc = subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+                            start_new_session=True, preexec_fn=_default_sigint)  # fmt: skip
     deadline = time.monotonic() + 120
     while not list((out / "runs").glob("runs-*.parquet")) and time.monotonic() < deadline:
         if proc.poll() is not None:

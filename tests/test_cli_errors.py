@@ -112,9 +112,17 @@ def test_no_c_compiler_message_and_status_2(tmp_path):
     assert not (tmp_path / "o.csv").exists()
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT to its default, so that Python installs its
+    KeyboardInterrupt handler even when this test runs in the background of a
+    non-interactive shell (which starts it with SIGINT ignored, inherited across exec)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args, cwd: Path, env: dict) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "cartilage_contact_cli", *map(str, args)],
+        preexec_fn=_default_sigint,
         cwd=cwd,
         env=env,
         stdout=subprocess.PIPE,

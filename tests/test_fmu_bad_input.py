@@ -402,7 +402,7 @@ def test_fixed_parameter_set_after_initialization_refused(instance, fmu_kind):
 
 
 @pytest.mark.parametrize("case", ["nan_sample", "output_interval_0"])
-def test_simulate_fmu_raises_instead_of_a_short_result(fmu, case, capsys):
+def test_simulate_fmu_raises_instead_of_a_short_result(fmu, case):
     """fmpy's simulate_fmu with a NaN input sample, or with output_interval = 0, ends in
     an exception (never a silently truncated result); with debug logging the FMU's
     message says why."""
@@ -411,6 +411,11 @@ def test_simulate_fmu_raises_instead_of_a_short_result(fmu, case, capsys):
     times = [0.0, 1.0, 2.0]
     loads = [100.0, math.nan if case == "nan_sample" else 200.0, 300.0]
     signal = np.array(list(zip(times, loads, strict=True)), dtype=[("time", float), ("F", float)])
+    messages: list[str] = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode(errors="replace"))
+
     with pytest.raises(FMICallException) as excinfo:
         simulate_fmu(
             str(fmu),
@@ -418,8 +423,9 @@ def test_simulate_fmu_raises_instead_of_a_short_result(fmu, case, capsys):
             output_interval=0.0 if case == "output_interval_0" else 0.5,
             input=signal,
             debug_logging=True,
+            logger=logger,
         )
-    printed = capsys.readouterr().out
+    printed = "\n".join(messages)
     if case == "nan_sample":
         assert excinfo.value.function == "fmi2SetReal"
         assert "not finite" in printed and "nan" in printed, printed
