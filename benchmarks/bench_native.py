@@ -67,7 +67,8 @@ def c_host_ns_per_step(native_fmu: Path, workdir: Path, args: list[str], repeat:
         out = subprocess.run([str(host), str(library), guid, *args], capture_output=True, text=True)
         if out.returncode != 0:
             raise RuntimeError(f"C host failed: {out.stderr}{out.stdout}")
-        best = min(best, float(out.stdout.split()[0]))
+        data = [line for line in out.stdout.splitlines() if not line.startswith("LOG ")]  # the FMU's log lines
+        best = min(best, float(data[0].split()[0]))
     return best
 
 

@@ -1,5 +1,5 @@
-"""Plausibility warnings from inside the pythonfmu FMUs (README, "Plausibility") and
-the ``strain`` output, against the closed form evaluated independently."""
+"""Plausibility warnings from inside both load FMUs (README, "Plausibility") and the
+``strain`` output, against the closed form evaluated independently."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from numpy.testing import assert_allclose
 
 
 @pytest.fixture
-def python_instance(python_fmu):
-    inst = FmuInstance(str(python_fmu))
+def instance(fmu):
+    inst = FmuInstance(str(fmu))
     yield inst
     inst.free()
 
@@ -24,11 +24,11 @@ def _number_after(message: str, name: str) -> float:
     return float(match.group(1))
 
 
-def test_strain_output_and_one_warning_past_the_small_strain_limit(python_instance):
+def test_strain_output_and_one_warning_past_the_small_strain_limit(instance):
     """Default parameters: 1000 N gives delta0 about 2 mm on 4 mm of cartilage, strain 0.5,
     past the limit 0.2: one warning naming the strain, whatever the number of steps;
     50 N stays below it (strain 0.18, delta0 growing as F^(1/3))."""
-    inst = python_instance
+    inst = instance
     inst.initialize({})
     p = parameters_from_md(inst.md, {})
     c = constants(p)
@@ -48,18 +48,18 @@ def test_strain_output_and_one_warning_past_the_small_strain_limit(python_instan
     assert 0.45 < _number_after(strain_warnings[0], "delta0/(h1 + h2)") < 0.55, strain_warnings
 
 
-def test_parameter_outside_physiological_range_warned_at_initialization(python_instance):
+def test_parameter_outside_physiological_range_warned_at_initialization(instance):
     """body1.h = 2 (metres meant as millimetres) is warned about at initialization, by name."""
-    inst = python_instance
+    inst = instance
     inst.initialize({"body1.h": 2.0})
     warnings = inst.messages_with(WARNING, plausibility=True)
     assert any("body1.h" in w and "= 2" in w for w in warnings), warnings
 
 
-def test_contact_zone_against_the_radii_warned(python_instance):
+def test_contact_zone_against_the_radii_warned(instance):
     """A sphere of radius 20 mm on a flat: at 3000 N the zone's semi-axis passes half the
-    radius (eq. (2.7Phb) with the printed C: a = (K F / C)^(1/6)), one warning naming body 1."""
-    inst = python_instance
+    radius (eq. (2.7Phb) with the printed C: a = (K F / C)^(1/6)), one warning naming the semi-axis."""
+    inst = instance
     params = {"body1.R1": 0.02, "body1.R2": 0.02, "body2.R1": float("inf"), "body2.R2": float("inf")}
     inst.initialize(params)
     p = parameters_from_md(inst.md, params)
@@ -67,5 +67,5 @@ def test_contact_zone_against_the_radii_warned(python_instance):
     assert a / 0.02 > 0.5  # the case is past the limit by the paper's formula
     inst.set_load(3000.0)
     inst.do_step(0.0, 1.0)
-    warnings = [w for w in inst.messages_with(WARNING, plausibility=True) if "body 1" in w]
+    warnings = [w for w in inst.messages_with(WARNING, plausibility=True) if "semi-axis a" in w]
     assert len(warnings) == 1, inst.messages_with(WARNING, plausibility=True)

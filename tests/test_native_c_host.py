@@ -60,7 +60,11 @@ def test_step_load_in_c_host_matches_closed_form(host, native_binary):
     F0 = 1000.0
     steps = [1.0, 10.0, 100.0, 1000.0, 2000.0]  # chi t from 7.5e-4 to 2.4
     out = run_host(host, native_binary, "step", repr(F0), *(repr(h) for h in steps))
-    rows = np.array([[float(v) for v in line.split()] for line in out.strip().splitlines()])
+    # data rows; the host prints the FMU's log lines too ("LOG ...": here the plausibility warning
+    # of the default parameters at 1000 N, a strain of 0.5)
+    lines = out.strip().splitlines()
+    assert any(line.startswith("LOG 1 logStatusWarning host: plausibility") for line in lines), out
+    rows = np.array([[float(v) for v in line.split()] for line in lines if not line.startswith("LOG ")])
     names = ("a", "b", "delta0", "p_max", "contact_area", "valid", "F_int")
     t, got = rows[:, 0], dict(zip(names, rows[:, 1:].T, strict=True))
     k = constants()

@@ -43,6 +43,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from cartilage_contact import plausibility
 
 from .fmu_archive import content_guid, write_fmu_zip
 from .interface import APPROACH, FORCE, NATIVE_MODEL_NAME, FmuInterface
@@ -208,6 +209,12 @@ def _interface_header(guid: str, interface: FmuInterface = FORCE) -> str:
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {int(v.start)}")
         else:
             lines.append(f"#define CC_START_{_c_identifier(v.name)} {_c_double(v.start)} /* {v.start!r} */")
+    # the limits of cartilage_contact.plausibility (one source for the Python and the C checks)
+    lines.append(f"#define CC_SMALL_STRAIN_LIMIT {_c_double(plausibility.SMALL_STRAIN_LIMIT)}")
+    lines.append(f"#define CC_PARABOLOID_LIMIT {_c_double(plausibility.PARABOLOID_LIMIT)}")
+    for key, (lo, hi, _) in plausibility.PHYSIOLOGICAL_RANGES.items():
+        lines.append(f"#define CC_RANGE_{key.upper()}_LO {_c_double(lo)}")
+        lines.append(f"#define CC_RANGE_{key.upper()}_HI {_c_double(hi)}")
     names = ", ".join(f'"{v.name}"' for v in variables)
     types = ", ".join(f"'{v.type[0]}'" for v in variables)
     lines.append(f"static const char *const cc_variable_names[CC_N_VARIABLES] = {{{names}}};")

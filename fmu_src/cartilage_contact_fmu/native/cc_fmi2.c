@@ -80,6 +80,7 @@ typedef struct {
     /* the history field's arrays: one block of cc_field_bytes(field.n) bytes (NULL: none) */
     void *field_block;
     cc_field field;
+    cc_plausibility plaus; /* the plausibility checks' limits and flags (not part of an FMU state) */
 } cc_instance;
 
 /* Serialized FMU state, format version 5 (little-endian):
@@ -231,6 +232,22 @@ static const cc_constants *constants(cc_instance *inst, const char *fname, fmi2S
 }
 
 static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
+
+/* After a step: the plausibility of the outputs with the input held (logged as warnings, the
+ * status unchanged; outputs that cannot be evaluated are left to fmi2GetReal to report). */
+static void check_plausibility(cc_instance *inst) {
+    cc_model_state tmp;
+    cc_report rep;
+    int i;
+    rep.n_warnings = 0;
+    if (cc_slave_outputs(&inst->field, &inst->d.c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out,
+                         &rep))
+        return;
+    inst->out_fresh = 1;
+    rep.n_warnings = 0;
+    cc_plausibility_check(&inst->plaus, inst->d.time, inst->out.delta0, inst->out.a, &rep);
+    for (i = 0; i < rep.n_warnings; i++) cc_log(inst, fmi2Warning, "%s", rep.warning[i]);
+}
 
 /* The outputs for the current input, cached (direct feedthrough: the field's elastic response
  * to a new input is solved here and kept for the following fmi2DoStep).  NULL after logging an
@@ -426,6 +443,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         repr(d->c.theta, r[4]);
         cc_log(inst, fmi2OK, "initialized: s = %s, m = %s Pa/m3, chi = %s 1/s, C = %s N/m6, theta = %s rad", r[0],
                r[1], r[2], r[3], r[4]);
+    }
+    {
+        cc_report rep;
+        int i;
+        rep.n_warnings = 0;
+        cc_plausibility_start(d->par, &d->c, &inst->plaus, &rep);
+        for (i = 0; i < rep.n_warnings; i++) cc_log(inst, fmi2Warning, "%s", rep.warning[i]);
     }
     return d->me ? me_update(inst, "fmi2ExitInitializationMode") : fmi2OK;
 }
@@ -1008,6 +1032,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     }
     d->time = t + h;
     mark_dirty(inst);
+    check_plausibility(inst);
     return status;
 #undef REPRS
 }

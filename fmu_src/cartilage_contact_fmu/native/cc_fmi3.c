@@ -78,6 +78,7 @@ typedef struct {
     char prov_msg[512];
     void *field_block; /* the history field's arrays (co-simulation), NULL: none */
     cc_field field;
+    cc_plausibility plaus; /* the plausibility checks' limits and flags (not part of an FMU state) */
 } cc3_instance;
 
 /* Serialized FMU state, format version 1 of the FMI 3.0 FMUs (little-endian):
@@ -205,6 +206,22 @@ static const cc_constants *constants(cc3_instance *inst, const char *fname, fmi3
 }
 
 static void mark_dirty(cc3_instance *inst) { inst->out_fresh = 0; }
+
+/* After a co-simulation step: the plausibility of the outputs with the input held (logged as
+ * warnings, the status unchanged; outputs that cannot be evaluated are left to the getters). */
+static void check_plausibility(cc3_instance *inst) {
+    cc_model_state tmp;
+    cc_report rep;
+    int i;
+    rep.n_warnings = 0;
+    if (cc_slave_outputs(&inst->field, &inst->d.c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out,
+                         &rep))
+        return;
+    inst->out_fresh = 1;
+    rep.n_warnings = 0;
+    cc_plausibility_check(&inst->plaus, inst->d.time, inst->out.delta0, inst->out.a, &rep);
+    for (i = 0; i < rep.n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", rep.warning[i]);
+}
 
 /* The outputs for the current input (and states), cached; NULL after logging an error. */
 static const cc_values *outputs(cc3_instance *inst, const cc_constants *c, const char *fname) {
@@ -431,6 +448,13 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
         repr(d->c.theta, r[4]);
         cc3_log(inst, fmi3OK, "initialized: s = %s, m = %s Pa/m3, chi = %s 1/s, C = %s N/m6, theta = %s rad", r[0],
                 r[1], r[2], r[3], r[4]);
+    }
+    {
+        cc_report rep;
+        int i;
+        rep.n_warnings = 0;
+        cc_plausibility_start(d->par, &d->c, &inst->plaus, &rep);
+        for (i = 0; i < rep.n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", rep.warning[i]);
     }
     if (d->me) {
         d->machine = ST_EVENT;
@@ -1332,6 +1356,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     d->time = t + h;
     *lastSuccessfulTime = d->time;
     mark_dirty(inst);
+    check_plausibility(inst);
     return status;
 #undef REPRS
 }

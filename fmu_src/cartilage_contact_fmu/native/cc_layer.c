@@ -225,3 +225,72 @@ void cc_blob_arrays(const unsigned char *blob, int nodes, double *arrays) {
     if (nodes > 0)
         memcpy(arrays, blob + CC_BLOB_HEADER + CC_BLOB_PREFIX + sizeof(cc_data), 2 * (size_t)nodes * sizeof(double));
 }
+
+
+/* ----------------------------------------------------------------------------- plausibility */
+
+static double normal_curvature(double R1, double R2, double angle) {
+    const double co = cos(angle), si = sin(angle);
+    return co * co / R1 + si * si / R2; /* Euler's formula; an infinite radius is flat */
+}
+
+static void range_check(const char *name, double value, double lo, double hi, int zero_allowed, cc_report *rep) {
+    const double size = fabs(value);
+    char rv[40];
+    if (!isfinite(value) || (zero_allowed && value == 0.0) || (size >= lo && size <= hi)) return;
+    CC_REPR(value, rv);
+    cc_warn(rep, "plausibility: %s = %s is outside %g to %g, the range of measured values (a unit mistake?)", name,
+            rv, lo, hi);
+}
+
+void cc_plausibility_start(const double par[CC_N_PARAMETERS], const cc_constants *c, cc_plausibility *pl,
+                           cc_report *rep) {
+    static const int h[2] = {CC_BODY1_H, CC_BODY2_H}, mu[2] = {CC_BODY1_MU_S, CC_BODY2_MU_S};
+    static const int k[2] = {CC_BODY1_K, CC_BODY2_K}, r[4] = {CC_BODY1_R1, CC_BODY1_R2, CC_BODY2_R1, CC_BODY2_R2};
+    double worst = 0.0;
+    int n;
+    for (n = 0; n < 2; n++) {
+        range_check(cc_parameter_names[h[n]], par[h[n]], CC_RANGE_H_LO, CC_RANGE_H_HI, 0, rep);
+        range_check(cc_parameter_names[mu[n]], par[mu[n]], CC_RANGE_MU_S_LO, CC_RANGE_MU_S_HI, 0, rep);
+        range_check(cc_parameter_names[k[n]], par[k[n]], CC_RANGE_K_LO, CC_RANGE_K_HI, 1, rep);
+    }
+    for (n = 0; n < 4; n++) range_check(cc_parameter_names[r[n]], par[r[n]], CC_RANGE_R_LO, CC_RANGE_R_HI, 0, rep);
+    if (fabs(par[CC_PSI]) > 3.141592653589793) {
+        char rv[40];
+        CC_REPR(par[CC_PSI], rv);
+        cc_warn(rep, "plausibility: psi = %s rad is outside [-pi, pi] (degrees given for radians?)", rv);
+    }
+    /* semi-axis x curvature of each surface along a (at theta from body 1's x1 axis) and along
+     * b = s a across it: a_limit = PARABOLOID_LIMIT / the largest product per metre of a */
+    for (n = 0; n < 2; n++) {
+        const double turn = n == 0 ? 0.0 : par[CC_PSI];
+        const double R1 = par[n == 0 ? CC_BODY1_R1 : CC_BODY2_R1], R2 = par[n == 0 ? CC_BODY1_R2 : CC_BODY2_R2];
+        const double ka = fabs(normal_curvature(R1, R2, c->theta - turn));
+        const double kb = fabs(normal_curvature(R1, R2, c->theta + 0.5 * 3.141592653589793 - turn));
+        worst = fmax(worst, fmax(ka, c->s * kb));
+    }
+    pl->total_thickness = par[CC_BODY1_H] + par[CC_BODY2_H];
+    pl->a_limit = worst > 0.0 ? CC_PARABOLOID_LIMIT / worst : INFINITY;
+    pl->strain_warned = pl->size_warned = 0;
+}
+
+void cc_plausibility_check(cc_plausibility *pl, double t, double delta0, double a, cc_report *rep) {
+    const double strain = delta0 / pl->total_thickness;
+    char rt[40], rd[40];
+    if (!pl->strain_warned && strain > CC_SMALL_STRAIN_LIMIT) {
+        pl->strain_warned = 1;
+        CC_REPR(t, rt);
+        CC_REPR(delta0, rd);
+        cc_warn(rep, "plausibility at t = %s s: strain delta0/(h1 + h2) = %.4g exceeds %g (delta0 = %s m); the "
+                     "linear thin-layer model assumes small strains (warned once per run)", rt, strain,
+                CC_SMALL_STRAIN_LIMIT, rd);
+    }
+    if (!pl->size_warned && a > pl->a_limit) {
+        pl->size_warned = 1;
+        CC_REPR(t, rt);
+        cc_warn(rep, "plausibility at t = %s s: the semi-axis a = %.4g mm exceeds %.4g mm, where the contact zone "
+                     "reaches %g of a surface's radius along it; the model takes the surfaces as paraboloids "
+                     "(eq. (1.1Ph2)), for a zone small against their radii (warned once per run)", rt, 1e3 * a,
+                1e3 * pl->a_limit, CC_PARABOLOID_LIMIT);
+    }
+}

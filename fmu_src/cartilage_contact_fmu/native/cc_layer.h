@@ -85,4 +85,20 @@ cc_blob_status cc_blob_read(const char magic[8], unsigned version, const unsigne
 /* Copy the blob's arrays I, P (2 nodes doubles, not necessarily aligned there) to arrays. */
 void cc_blob_arrays(const unsigned char *blob, int nodes, double *arrays);
 
+/* Plausibility of a run (cartilage_contact.plausibility, the README's "Plausibility"; limits from
+ * the generated cc_interface.h): warnings, not errors, each once per run. */
+typedef struct {
+    double total_thickness; /* h1 + h2 [m] */
+    double a_limit;         /* semi-axis a [m] beyond which the zone is large against the radii */
+    int strain_warned, size_warned;
+} cc_plausibility;
+
+/* At initialization: the parameters against the physiological ranges (warnings into rep), and the
+ * limits of the checks below for these parameters. */
+void cc_plausibility_start(const double par[CC_N_PARAMETERS], const cc_constants *c, cc_plausibility *pl,
+                           cc_report *rep);
+
+/* After a step ending at t [s]: the nominal strain delta0/(h1 + h2) and the semi-axis a [m]. */
+void cc_plausibility_check(cc_plausibility *pl, double t, double delta0, double a, cc_report *rep);
+
 #endif
