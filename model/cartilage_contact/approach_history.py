@@ -130,17 +130,20 @@ class ApproachHistory:
         self._applied: tuple[float, ApproachSolution] | None = None
 
     # -- the field's answer to an approach applied now ----------------------------------
-    def _field_now(self, delta0: float) -> ApproachSolution:
-        """The field with ``delta0`` [m] > 0 applied now (elastic response, I fixed); cached."""
-        st = self.state
+    def _field_now(self, delta0: float, st: ApproachHistoryState | None = None) -> ApproachSolution:
+        """The field of ``st`` (default: the current state) with ``delta0`` [m] > 0 applied
+        now (elastic response, I fixed); cached for the current state."""
+        own = st is None
+        st = self.state if own else st
         field = st.field
         if delta0 == st.field_delta0:
             return ApproachSolution(field.dr, field.I, field.P, field.P, st.field_F, st.field_stiffness, 0)
         cached = self._applied
-        if cached is not None and cached[0] == delta0:
+        if own and cached is not None and cached[0] == delta0:
             return cached[1]
         sol = self.field.solve_approach(field, delta0, 0.0)
-        self._applied = (delta0, sol)
+        if own:
+            self._applied = (delta0, sol)
         return sol
 
     def outputs(self, delta0: float) -> ApproachOutputs:
@@ -221,18 +224,17 @@ class ApproachHistory:
         st = self.state
         solver = self.field
         F_int = st.closed.F_int
-        field = st.field
-        if field.dr == 0.0 and delta0 > 0.0:  # first step already shrinking: lay the grid at the start
-            dr, I, P, KP = solver.loading(field.dr, field.I, field.P, KF_from_approach(delta0, self.const))  # noqa: E741
-            field = FieldState(dr, I, KP)
-            self.state = st._replace(field=field, field_delta0=-1.0)
-        dr, I, P = field  # noqa: E741
+        start = st
+        if st.field.dr == 0.0 and delta0 > 0.0:  # first step already shrinking: lay the grid at the start
+            f = st.field
+            dr, I, _, KP = solver.loading(f.dr, f.I, f.P, KF_from_approach(delta0, self.const))  # noqa: E741
+            start = st._replace(field=FieldState(dr, I, KP), field_delta0=-1.0)
+        dr, I, P = start.field  # noqa: E741
         if delta0 > 0.0:
-            sol = self._field_now(delta0)
+            sol = self._field_now(delta0, start if start is not st else None)
             dr, I, P, F = sol.dr, sol.I, sol.P, sol.F  # noqa: E741
         else:
             P, F = P * 0.0, 0.0
-        self.state = st  # _field_now may have laid the grid on a provisional state
         if rate == 0.0 and self.const.chi * h <= EXPLICIT_CHI_H:
             new = st._replace(field=FieldState(dr, I + h * P, P), field_delta0=-1.0)
             return new, F_int + h * F
