@@ -236,17 +236,9 @@ static void mark_dirty(cc_instance *inst) { inst->out_fresh = 0; }
 /* After a step: the plausibility of the outputs with the input held (logged as warnings, the
  * status unchanged; outputs that cannot be evaluated are left to fmi2GetReal to report). */
 static void check_plausibility(cc_instance *inst) {
-    cc_model_state tmp;
     cc_report rep;
-    int i;
-    rep.n_warnings = 0;
-    if (cc_slave_outputs(&inst->field, &inst->d.c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out,
-                         &rep))
-        return;
-    inst->out_fresh = 1;
-    rep.n_warnings = 0;
-    cc_plausibility_check(&inst->plaus, inst->d.time, inst->out.delta0, inst->out.a, &rep);
-    for (i = 0; i < rep.n_warnings; i++) cc_log(inst, fmi2Warning, "%s", rep.warning[i]);
+    if (cc_plausibility_after_step(&inst->field, &inst->d, &inst->plaus, &inst->out, &rep)) inst->out_fresh = 1;
+    (void)log_warnings(inst, &rep);
 }
 
 /* The outputs for the current input, cached (direct feedthrough: the field's elastic response
@@ -446,10 +438,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     }
     {
         cc_report rep;
-        int i;
         rep.n_warnings = 0;
         cc_plausibility_start(d->par, &d->c, &inst->plaus, &rep);
-        for (i = 0; i < rep.n_warnings; i++) cc_log(inst, fmi2Warning, "%s", rep.warning[i]);
+        (void)log_warnings(inst, &rep); /* warnings, the status unchanged */
     }
     return d->me ? me_update(inst, "fmi2ExitInitializationMode") : fmi2OK;
 }

@@ -210,17 +210,9 @@ static void mark_dirty(cc3_instance *inst) { inst->out_fresh = 0; }
 /* After a co-simulation step: the plausibility of the outputs with the input held (logged as
  * warnings, the status unchanged; outputs that cannot be evaluated are left to the getters). */
 static void check_plausibility(cc3_instance *inst) {
-    cc_model_state tmp;
     cc_report rep;
-    int i;
-    rep.n_warnings = 0;
-    if (cc_slave_outputs(&inst->field, &inst->d.c, cc_data_model_state(&inst->d, &tmp), &inst->d.set, &inst->out,
-                         &rep))
-        return;
-    inst->out_fresh = 1;
-    rep.n_warnings = 0;
-    cc_plausibility_check(&inst->plaus, inst->d.time, inst->out.delta0, inst->out.a, &rep);
-    for (i = 0; i < rep.n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", rep.warning[i]);
+    if (cc_plausibility_after_step(&inst->field, &inst->d, &inst->plaus, &inst->out, &rep)) inst->out_fresh = 1;
+    (void)log_warnings(inst, &rep);
 }
 
 /* The outputs for the current input (and states), cached; NULL after logging an error. */
@@ -451,10 +443,9 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     }
     {
         cc_report rep;
-        int i;
         rep.n_warnings = 0;
         cc_plausibility_start(d->par, &d->c, &inst->plaus, &rep);
-        for (i = 0; i < rep.n_warnings; i++) cc3_log(inst, fmi3Warning, "%s", rep.warning[i]);
+        (void)log_warnings(inst, &rep); /* warnings, the status unchanged */
     }
     if (d->me) {
         d->machine = ST_EVENT;

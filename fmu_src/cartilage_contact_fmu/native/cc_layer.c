@@ -294,3 +294,15 @@ void cc_plausibility_check(cc_plausibility *pl, double t, double delta0, double 
                 1e3 * pl->a_limit, CC_PARABOLOID_LIMIT);
     }
 }
+
+int cc_plausibility_after_step(cc_field *f, const cc_data *d, cc_plausibility *pl, cc_values *out, cc_report *rep) {
+    cc_model_state tmp;
+    rep->n_warnings = 0;
+    if (cc_slave_outputs(f, &d->c, cc_data_model_state(d, &tmp), &d->set, out, rep)) {
+        rep->n_warnings = 0;
+        return 0;
+    }
+    rep->n_warnings = 0;
+    cc_plausibility_check(pl, d->time, out->delta0, out->a, rep);
+    return 1;
+}

@@ -101,4 +101,9 @@ void cc_plausibility_start(const double par[CC_N_PARAMETERS], const cc_constants
 /* After a step ending at t [s]: the nominal strain delta0/(h1 + h2) and the semi-axis a [m]. */
 void cc_plausibility_check(cc_plausibility *pl, double t, double delta0, double a, cc_report *rep);
 
+/* After a co-simulation step of either layer: the outputs with the input held into *out and their
+ * plausibility (warnings into rep).  1 when *out holds the outputs (the layer may cache them), 0
+ * when they cannot be evaluated (left to the getters to report; rep then has no warnings). */
+int cc_plausibility_after_step(cc_field *f, const cc_data *d, cc_plausibility *pl, cc_values *out, cc_report *rep);
+
 #endif
