@@ -241,7 +241,7 @@ class ContactSlave(Fmi2Slave):
         (default: the experiment's); raises :class:`ParameterError` or
         :class:`ValueError` naming a bad parameter."""
         par = self._par if par is None else par
-        const = ContactParameters.from_fmi({name: par[name] for name in self._real_parameters}).derived()
+        const = self._contact_parameters(par).derived()
         return self._model(
             const,
             closed_form_only=par["closed_form_only"],
@@ -321,8 +321,10 @@ class ContactSlave(Fmi2Slave):
         largest = max((f.value for f in per_metre), default=0.0)
         self._a_limit = PARABOLOID_LIMIT / largest if largest > 0.0 else math.inf
 
-    def _contact_parameters(self) -> ContactParameters:
-        return ContactParameters.from_fmi({name: self._par[name] for name in self._real_parameters})
+    def _contact_parameters(self, par: dict[str, Any] | None = None) -> ContactParameters:
+        """The Real parameters of ``par`` (default: those set) as :class:`ContactParameters`."""
+        par = self._par if par is None else par
+        return ContactParameters.from_fmi({name: par[name] for name in self._real_parameters})
 
     def _check_plausibility(self, time: float) -> None:
         """One warning per quantity and run when the outputs leave the model's assumptions
